@@ -1,0 +1,258 @@
+"""The closed loop: plant + control law + mixer, stepped in numba kernels.
+
+This is the one implementation of a simulated flight step.  ``run_closed_loop`` flies a
+single vehicle over a sampled reference (used by ``autopilot fly`` and by the real-time
+autopilot, a chunk at a time); ``batch_itae`` flies a swarm of gain vectors on the same
+step (used by the tuner).  Both call ``closed_loop_step``.
+
+Log columns (``LOG_*``): pos_ned 0:3, vel_ned 3:6, euler 6:9, U1..U4 9:13,
+commanded rotor speeds 13:16 (full plant; zero on the paper plant), tilt 16,
+commanded roll 17, pitch 18, on-ground flag 19.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from autopilot.control.ibsm import ibsm_control
+from autopilot.control.layout import (
+    C_G,
+    C_MASS,
+    CTRL_PID,
+    MEAS_SIZE,
+    R_YAW,
+)
+from autopilot.control.pid import pid_control
+from sim.integrate import make_workspace, rk4_step
+from sim.layout import PLANT_FULL, PLANT_PAPER
+from sim.rigid_body import body_rates_to_euler_rates, quat_to_euler
+from sim.tricopter import mix
+
+LOG_SIZE = 20
+LOG_POS = 0
+LOG_VEL = 3
+LOG_EULER = 6
+LOG_U = 9
+LOG_ROTORS = 13
+LOG_TILT = 16
+LOG_ROLL_CMD = 17
+LOG_PITCH_CMD = 18
+LOG_GROUND = 19
+
+STOP_NONE = 0
+STOP_LANDED = 1
+STOP_REACHED = 2
+
+REASON_END = 0
+REASON_LANDED = 1
+REASON_REACHED = 2
+REASON_NONFINITE_CONTROL = 3
+REASON_DIVERGED = 4
+
+DIVERGED_M = 1.0e4
+
+
+@njit(cache=True)
+def measure(kind: int, x: np.ndarray, meas: np.ndarray) -> None:
+    """Fill the 12-vector measurement (pos, vel, euler, euler rates) from plant state."""
+    for i in range(6):
+        meas[i] = x[i]
+    if kind == PLANT_PAPER:
+        for i in range(6, 12):
+            meas[i] = x[i]
+    else:
+        roll, pitch, yaw = quat_to_euler(x[6], x[7], x[8], x[9])
+        meas[6], meas[7], meas[8] = roll, pitch, yaw
+        rd, pd, yd = body_rates_to_euler_rates(roll, pitch, x[10], x[11], x[12])
+        meas[9], meas[10], meas[11] = rd, pd, yd
+
+
+@njit(cache=True)
+def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
+                     pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
+                     wind: np.ndarray, dt_ctrl: float, n_sub: int, meas: np.ndarray,
+                     u: np.ndarray, act: np.ndarray, ws: np.ndarray) -> int:
+    """One control period: measure, control, mix, ``n_sub`` RK4 plant steps.
+
+    Returns a bit set: 1 = resting on the ground after the step, 2 = the control law
+    produced a non-finite command (a level, slightly sub-hover command was flown
+    instead and the integrators were reset).
+    """
+    measure(plant, x, meas)
+    if ctrl == CTRL_PID:
+        pid_control(meas, ref, g, cs, cstate, dt_ctrl, u)
+    else:
+        ibsm_control(meas, ref, g, cs, cstate, dt_ctrl, u)
+    flags = 0
+    if not (math.isfinite(u[0]) and math.isfinite(u[1]) and math.isfinite(u[2])
+            and math.isfinite(u[3])):
+        flags |= 2
+        u[0] = 0.9 * cs[C_MASS] * cs[C_G]
+        u[1] = 0.0
+        u[2] = 0.0
+        u[3] = 0.0
+        for i in range(cstate.shape[0]):
+            cstate[i] = 0.0
+    plant_in = u
+    if plant == PLANT_FULL:
+        mix(u, pp, act)
+        plant_in = act
+    dt = dt_ctrl / n_sub
+    rest = False
+    for _ in range(n_sub):
+        rest = rk4_step(plant, x, plant_in, wind, pp, dt, ws)
+    if rest:
+        flags |= 1
+    return flags
+
+
+@njit(cache=True)
+def _diverged(x: np.ndarray) -> bool:
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return True
+    return abs(x[0]) > DIVERGED_M or abs(x[1]) > DIVERGED_M or abs(x[2]) > DIVERGED_M
+
+
+@njit(cache=True)
+def run_closed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
+                    pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
+                    wind: np.ndarray, dt_ctrl: float, n_sub: int, log: np.ndarray,
+                    stop_rule: int, stop_arg: np.ndarray, status: np.ndarray) -> None:
+    """Fly up to ``ref.shape[0]`` control periods, in place on ``x`` and ``cstate``.
+
+    ref: (n, 13) reference per period; wind: (n, 3) or (1, 3) m/s; log: (n, LOG_SIZE) or
+    (0, LOG_SIZE) for no log.  stop_rule STOP_LANDED stops after ``stop_arg[0]`` s resting
+    on the ground with U1 below ``stop_arg[1]`` * m*g (``stop_arg[2]``, if present, carries
+    the time already rested in and out, so chunks can be short); STOP_REACHED stops when within
+    ``stop_arg[0]`` m of the last reference position and slower than ``stop_arg[1]`` m/s.
+    status (int64, 3): [periods flown, reason code REASON_*, non-finite control count].
+    """
+    n = ref.shape[0]
+    nx = x.shape[0]
+    meas = np.zeros(MEAS_SIZE)
+    u = np.zeros(4)
+    act = np.zeros(4)
+    ws = make_workspace(nx)
+    do_log = log.shape[0] >= n
+    wind_step = 1 if wind.shape[0] >= n else 0
+    rest_time = stop_arg[2] if stop_arg.shape[0] > 2 else 0.0
+    hover = cs[C_MASS] * cs[C_G]
+    status[1] = REASON_END
+    bad = 0
+    i = 0
+    while i < n:
+        flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i],
+                                 wind[i * wind_step], dt_ctrl, n_sub, meas, u, act, ws)
+        if flags & 2:
+            bad += 1
+        if do_log:
+            row = log[i]
+            for k in range(6):
+                row[k] = x[k]
+            measure(plant, x, meas)
+            row[6], row[7], row[8] = meas[6], meas[7], meas[8]
+            for k in range(4):
+                row[9 + k] = u[k]
+            if plant == PLANT_FULL:
+                row[13], row[14], row[15], row[16] = act[0], act[1], act[2], act[3]
+            row[17] = cstate[6]
+            row[18] = cstate[7]
+            row[19] = 1.0 if flags & 1 else 0.0
+        i += 1
+        if _diverged(x):
+            status[1] = REASON_DIVERGED
+            break
+        if stop_rule == STOP_LANDED:
+            if (flags & 1) and u[0] < stop_arg[1] * hover:
+                rest_time += dt_ctrl
+                if rest_time >= stop_arg[0]:
+                    status[1] = REASON_LANDED
+                    break
+            else:
+                rest_time = 0.0
+        elif stop_rule == STOP_REACHED:
+            last = ref[n - 1]
+            d = math.sqrt((x[0] - last[0]) ** 2 + (x[1] - last[1]) ** 2
+                          + (x[2] - last[2]) ** 2)
+            v = math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2)
+            if d < stop_arg[0] and v < stop_arg[1]:
+                status[1] = REASON_REACHED
+                break
+    status[0] = i
+    status[2] = bad
+    if stop_arg.shape[0] > 2:
+        stop_arg[2] = rest_time
+
+
+@njit(cache=True)
+def _step_errors(plant: int, x: np.ndarray, cstate: np.ndarray, ref: np.ndarray,
+                 meas: np.ndarray, err: np.ndarray) -> None:
+    """Absolute tracking errors of the six channels (m, m, m, rad, rad, rad)."""
+    measure(plant, x, meas)
+    err[0] = abs(ref[0] - x[0])
+    err[1] = abs(ref[1] - x[1])
+    err[2] = abs(ref[2] - x[2])
+    err[3] = abs(cstate[6] - meas[6])
+    err[4] = abs(cstate[7] - meas[7])
+    d = ref[R_YAW] - meas[8]
+    err[5] = abs((d + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+@njit(cache=True)
+def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarray,
+             cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
+             weights: np.ndarray, penalty: float, per_channel: np.ndarray) -> float:
+    """Fly one gain vector from ``x0`` over ``ref`` (held references, one row per period).
+
+    Returns the weighted eq. 40 cost: sum over channels of the trapezoid integral of
+    t*|e(t)| on the control grid (t from 0 at the first row).  ``per_channel`` (6,) gets
+    each channel's integral.  A diverging or non-finite run returns ``penalty``.
+    """
+    x = x0.copy()
+    cstate = np.zeros(8)
+    meas = np.zeros(MEAS_SIZE)
+    u = np.zeros(4)
+    act = np.zeros(4)
+    ws = make_workspace(x.shape[0])
+    err = np.zeros(6)
+    n = ref.shape[0]
+    wind = np.zeros(3)
+    for k in range(6):
+        per_channel[k] = 0.0
+    # t = 0 contributes nothing to the trapezoid (weight t = 0).
+    prev = np.zeros(6)
+    for i in range(n):
+        flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i], wind, dt_ctrl,
+                                 n_sub, meas, u, act, ws)
+        if (flags & 2) or _diverged(x):
+            return penalty
+        _step_errors(plant, x, cstate, ref[i], meas, err)
+        t_prev = i * dt_ctrl
+        t_now = (i + 1) * dt_ctrl
+        for k in range(6):
+            per_channel[k] += 0.5 * dt_ctrl * (t_prev * prev[k] + t_now * err[k])
+            prev[k] = err[k]
+    total = 0.0
+    for k in range(6):
+        total += weights[k] * per_channel[k]
+    if not math.isfinite(total):
+        return penalty
+    return total
+
+
+@njit(cache=True, parallel=True)
+def batch_itae(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, gains: np.ndarray,
+               cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
+               weights: np.ndarray, penalty: float) -> np.ndarray:
+    """Eq. 40 cost of each row of ``gains`` (P, 24), the swarm flown in parallel."""
+    p = gains.shape[0]
+    out = np.empty(p)
+    for j in prange(p):
+        per = np.zeros(6)
+        out[j] = itae_run(plant, ctrl, x0, pp, gains[j], cs, ref, dt_ctrl, n_sub, weights,
+                          penalty, per)
+    return out

@@ -1,0 +1,78 @@
+"""Integral back-stepping sliding mode control, eqs. 17-36 with DESIGN.md's corrections.
+
+Per channel with position p, rate v and reference (p_d, v_d, a_d):
+z1 = p_d - p, xi = integral of z1, S = (v_d - v) + lambda*xi + c*z1 and
+a_cmd = a_d + lambda*z1 + c*(v_d - v) + K1*sat(S/w) + K2*S  (w = boundary width).
+U1 = m (a_cmd_z + g)/(cos(roll)cos(pitch)); U2..U4 from eqs. 34-36 with a_cmd of the
+attitude channels; x/y give the commanded tilt by the arcsine form, rotated by yaw.
+The commanded roll and pitch are treated as steps: their rates and accelerations are
+taken as zero (yaw uses the reference yaw rate).  Anti-windup: xi is clamped so that
+its contribution lambda*(K1+K2)*xi stays within ``C_IMAX_POS``/``C_IMAX_ATT`` (m/s^2, rad/s^2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from autopilot.control.common import clamp, sat, thrust_from_accel, tilt_from_accel, wrap_pi
+from autopilot.control.layout import (
+    C_BOUNDARY,
+    C_IMAX_ATT,
+    C_IMAX_POS,
+    C_IXX,
+    C_IYY,
+    C_IZZ,
+    C_OUTER,
+    C_U2_MAX,
+    C_U3_MAX,
+    C_U4_MAX,
+    R_PITCH,
+    R_ROLL,
+    R_YAW,
+    R_YAW_RATE,
+)
+
+
+@njit(cache=True)
+def _ibsm(ch: int, z1: float, rate_err: float, acc_d: float, g: np.ndarray,
+          xi: np.ndarray, dt: float, xi_max: float, width: float) -> float:
+    """Commanded acceleration of one channel (gains g[4ch:4ch+4] = lambda, c, K1, K2)."""
+    lam, c, k1, k2 = g[4 * ch], g[4 * ch + 1], g[4 * ch + 2], g[4 * ch + 3]
+    x = xi[ch] + z1 * dt
+    gain = lam * (k1 + k2)
+    if gain > 0.0:
+        lim = xi_max / gain
+        x = clamp(x, -lim, lim)
+    xi[ch] = x
+    s = rate_err + lam * x + c * z1
+    return acc_d + lam * z1 + c * rate_err + k1 * sat(s / width) + k2 * s
+
+
+@njit(cache=True)
+def ibsm_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarray,
+                 cstate: np.ndarray, dt: float, u: np.ndarray) -> None:
+    """One IBSM update: writes (U1 N, U2, U3, U4 N m) into ``u``; updates ``cstate``."""
+    roll, pitch, yaw = meas[6], meas[7], meas[8]
+    rd, pd, yd = meas[9], meas[10], meas[11]
+    w = cs[C_BOUNDARY]
+    xp = cs[C_IMAX_POS]
+    a_up = _ibsm(2, -ref[2] + meas[2], -ref[5] + meas[5], -ref[8], g, cstate, dt, xp, w)
+    u1 = thrust_from_accel(a_up, roll, pitch, cs)
+    if cs[C_OUTER] > 0.5:
+        ax = _ibsm(0, ref[0] - meas[0], ref[3] - meas[3], ref[6], g, cstate, dt, xp, w)
+        ay = _ibsm(1, ref[1] - meas[1], ref[4] - meas[4], ref[7], g, cstate, dt, xp, w)
+        roll_d, pitch_d = tilt_from_accel(ax, ay, yaw, u1, False, cs)
+    else:
+        roll_d, pitch_d = ref[R_ROLL], ref[R_PITCH]
+    cstate[6] = roll_d
+    cstate[7] = pitch_d
+    xa = cs[C_IMAX_ATT]
+    a_r = _ibsm(3, roll_d - roll, -rd, 0.0, g, cstate, dt, xa, w)
+    a_p = _ibsm(4, pitch_d - pitch, -pd, 0.0, g, cstate, dt, xa, w)
+    a_y = _ibsm(5, wrap_pi(ref[R_YAW] - yaw), ref[R_YAW_RATE] - yd, 0.0, g, cstate, dt, xa, w)
+    ixx, iyy, izz = cs[C_IXX], cs[C_IYY], cs[C_IZZ]
+    u[0] = u1
+    u[1] = clamp(ixx * a_r - (iyy - izz) * pd * yd, -cs[C_U2_MAX], cs[C_U2_MAX])   # eq. 34
+    u[2] = clamp(iyy * a_p - (izz - ixx) * yd * rd, -cs[C_U3_MAX], cs[C_U3_MAX])   # eq. 35
+    u[3] = clamp(izz * a_y - (ixx - iyy) * rd * pd, -cs[C_U4_MAX], cs[C_U4_MAX])   # eq. 36

@@ -1,0 +1,50 @@
+"""Array layouts shared by the control laws and the closed-loop kernels.
+
+Measurement (12, same as the paper plant state): pos_ned[0:3] m, vel_ned[3:6] m/s,
+euler[6:9] rad, euler_rates[9:12] rad/s.
+
+Reference (13): pos_ned[0:3] m, vel_ned[3:6] m/s, acc_ned[6:9] m/s^2, yaw[9] rad,
+yaw_rate[10] rad/s, roll_cmd[11] rad, pitch_cmd[12] rad (the last two used only when the
+outer loop is off, for inner-loop step tests).
+
+Channels, in eq. 40's order: x (north), y (east), z (altitude, up), roll, pitch, yaw.
+
+Controller state (8): integrators[0:6] (one per channel, error*s), commanded roll[6] and
+pitch[7] of the last step (rad, for logging).
+"""
+
+CTRL_PID = 0
+CTRL_IBSM = 1
+CTRL_NAMES = {"pid": CTRL_PID, "ibsm": CTRL_IBSM}
+
+MEAS_SIZE = 12
+REF_SIZE = 13
+CTRL_STATE_SIZE = 8
+GAINS_SIZE = 24
+CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")
+
+R_POS = 0
+R_VEL = 3
+R_ACC = 6
+R_YAW = 9
+R_YAW_RATE = 10
+R_ROLL = 11
+R_PITCH = 12
+
+# Controller settings array (float64).
+C_TILT_MAX = 0
+C_U1_MAX = 1
+C_U2_MAX = 2
+C_U3_MAX = 3
+C_U4_MAX = 4
+C_ACC_FF = 5
+C_OUTER = 6
+C_BOUNDARY = 7
+C_IMAX_POS = 8
+C_IMAX_ATT = 9
+C_MASS = 10
+C_IXX = 11
+C_IYY = 12
+C_IZZ = 13
+C_G = 14
+C_SIZE = 15

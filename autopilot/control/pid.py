@@ -1,0 +1,73 @@
+"""Cascaded PID, eqs. 11-16, with the corrections of DESIGN.md section 4.
+
+Derivative terms use the rate error (reference rate minus measured rate), so a setpoint
+step causes no derivative kick.  Optional acceleration feed-forward (``C_ACC_FF``).  The
+commanded roll and pitch rates are taken as zero in the attitude derivative terms.
+U1 is divided by cos(roll)cos(pitch) (eq. 11 assumes both cosines are 1).
+Anti-windup: each integrator's contribution is clamped to ``C_IMAX_POS`` (m/s^2) or
+``C_IMAX_ATT`` (rad/s^2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from autopilot.control.common import clamp, thrust_from_accel, tilt_from_accel, wrap_pi
+from autopilot.control.layout import (
+    C_ACC_FF,
+    C_IMAX_ATT,
+    C_IMAX_POS,
+    C_IXX,
+    C_IYY,
+    C_IZZ,
+    C_OUTER,
+    C_U2_MAX,
+    C_U3_MAX,
+    C_U4_MAX,
+    R_PITCH,
+    R_ROLL,
+    R_YAW,
+    R_YAW_RATE,
+)
+
+
+@njit(cache=True)
+def _pid(ch: int, err: float, rate_err: float, g: np.ndarray, integ: np.ndarray,
+         dt: float, imax: float) -> float:
+    """One PID channel (gains g[3ch:3ch+3]); integrator ``integ[ch]`` updated, clamped."""
+    kp, ki, kd = g[3 * ch], g[3 * ch + 1], g[3 * ch + 2]
+    i = integ[ch] + err * dt
+    if ki > 0.0:
+        lim = imax / ki
+        i = clamp(i, -lim, lim)
+    integ[ch] = i
+    return kp * err + ki * i + kd * rate_err
+
+
+@njit(cache=True)
+def pid_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarray,
+                cstate: np.ndarray, dt: float, u: np.ndarray) -> None:
+    """One PID update: writes (U1 N, U2, U3, U4 N m) into ``u``; updates ``cstate``."""
+    roll, pitch, yaw = meas[6], meas[7], meas[8]
+    ff = cs[C_ACC_FF]
+    imp = cs[C_IMAX_POS]
+    # Altitude (paper axes: up is -z_ned).
+    a_up = _pid(2, -ref[2] + meas[2], -ref[5] + meas[5], g, cstate, dt, imp) - ff * ref[8]
+    u1 = thrust_from_accel(a_up, roll, pitch, cs)
+    if cs[C_OUTER] > 0.5:
+        ax = _pid(0, ref[0] - meas[0], ref[3] - meas[3], g, cstate, dt, imp) + ff * ref[6]
+        ay = _pid(1, ref[1] - meas[1], ref[4] - meas[4], g, cstate, dt, imp) + ff * ref[7]
+        roll_d, pitch_d = tilt_from_accel(ax, ay, yaw, u1, True, cs)
+    else:
+        roll_d, pitch_d = ref[R_ROLL], ref[R_PITCH]
+    cstate[6] = roll_d
+    cstate[7] = pitch_d
+    ima = cs[C_IMAX_ATT]
+    a_roll = _pid(3, roll_d - roll, -meas[9], g, cstate, dt, ima)
+    a_pitch = _pid(4, pitch_d - pitch, -meas[10], g, cstate, dt, ima)
+    a_yaw = _pid(5, wrap_pi(ref[R_YAW] - yaw), ref[R_YAW_RATE] - meas[11], g, cstate, dt, ima)
+    u[0] = u1
+    u[1] = clamp(cs[C_IXX] * a_roll, -cs[C_U2_MAX], cs[C_U2_MAX])
+    u[2] = clamp(cs[C_IYY] * a_pitch, -cs[C_U3_MAX], cs[C_U3_MAX])
+    u[3] = clamp(cs[C_IZZ] * a_yaw, -cs[C_U4_MAX], cs[C_U4_MAX])

@@ -1,0 +1,181 @@
+"""One simulated vehicle's numeric state, advanced a chunk of control periods at a time.
+
+``Flight`` owns the plant state, the controller state, the packed parameter arrays and
+simulated time.  ``advance`` runs ``closed_loop.run_closed_loop`` over a reference chunk;
+the offline flyer, the real-time autopilot and the tests all step vehicles through it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from autopilot.closed_loop import (
+    LOG_SIZE,
+    STOP_LANDED,
+    STOP_NONE,
+    run_closed_loop,
+)
+from autopilot.control.gains import ControlSettings, Gains, default_gains, pack_control_settings
+from autopilot.control.layout import CTRL_NAMES, CTRL_STATE_SIZE
+from sim.environment import wind_series
+from sim.layout import PLANT_FULL, PLANT_NAMES, STATE_SIZE
+from sim.params import SimParams, pack_nominal_params, pack_plant_params
+from sim.rigid_body import body_rates_to_euler_rates, euler_to_quat, quat_to_euler
+from sim.tricopter import hover_trim
+
+
+@dataclass
+class ChunkResult:
+    """What one ``advance`` call did: periods flown, why it stopped, its log rows."""
+
+    steps: int
+    reason: int
+    nonfinite_control: int
+    log: np.ndarray
+
+
+@dataclass
+class Flight:
+    """A simulated tri-copter: plant + controller, at simulated time ``t_s``."""
+
+    plant: str = "paper"
+    controller: str = "pid"
+    params: SimParams = field(default_factory=SimParams)
+    settings: ControlSettings = field(default_factory=ControlSettings)
+    gains: dict[str, Gains] = field(default_factory=dict)
+    rng: np.random.Generator | None = None
+    t_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.plant not in PLANT_NAMES:
+            raise ValueError(f"unknown plant '{self.plant}' (paper or full)")
+        if self.controller not in CTRL_NAMES:
+            raise ValueError(f"unknown controller '{self.controller}' (pid or ibsm)")
+        for name in CTRL_NAMES:
+            self.gains.setdefault(name, default_gains(name))
+        self.plant_kind = PLANT_NAMES[self.plant]
+        self.pp = pack_plant_params(self.params)
+        self.cs = pack_control_settings(self.params, self.settings)
+        self._nominal = pack_nominal_params(self.params)
+        self.x = np.zeros(STATE_SIZE[self.plant_kind])
+        self.cstate = np.zeros(CTRL_STATE_SIZE)
+        self._gust = np.zeros(3)
+        self.last_u = np.zeros(4)
+        self.last_act = np.zeros(4)
+        self._rest_s = np.zeros(3)
+        self.place(0.0, 0.0, 0.0, 0.0)
+
+    @property
+    def dt_s(self) -> float:
+        """Control period (s)."""
+        return self.params.control_dt_s
+
+    @property
+    def substeps(self) -> int:
+        """Plant RK4 steps per control period."""
+        return self.params.substeps
+
+    def place(self, north_m: float, east_m: float, alt_m: float, yaw_rad: float) -> None:
+        """Put the vehicle at rest at a position (on the ground if alt 0), motors idle."""
+        self.x[:] = 0.0
+        self.x[0], self.x[1], self.x[2] = north_m, east_m, -alt_m
+        if self.plant_kind == PLANT_FULL:
+            trim_x, _ = hover_trim(self._nominal, yaw_rad)
+            if alt_m > 0:
+                self.x[6:] = trim_x[6:]
+            else:
+                self.x[6:10] = euler_to_quat(0.0, 0.0, yaw_rad)
+                self.x[16] = trim_x[16]
+        else:
+            self.x[8] = yaw_rad
+        self.cstate[:] = 0.0
+
+    def set_controller(self, name: str) -> None:
+        """Switch control law; integrators restart from zero."""
+        if name not in CTRL_NAMES:
+            raise ValueError(f"unknown controller '{name}' (pid or ibsm)")
+        self.controller = name
+        self.cstate[:] = 0.0
+
+    def set_gains(self, gains: Gains) -> None:
+        """Replace one controller's gains."""
+        self.gains[gains.controller] = gains
+
+    def reset_integrators(self) -> None:
+        """Zero every integrator (after a failsafe or a mode change)."""
+        self.cstate[:] = 0.0
+
+    def advance(self, ref: np.ndarray, log: bool = True, stop_rule: int = STOP_NONE,
+                stop_arg: tuple[float, float] = (0.0, 0.0)) -> ChunkResult:
+        """Fly ``len(ref)`` control periods (fewer if a stop rule fires)."""
+        n = ref.shape[0]
+        wind, self._gust = wind_series(n, self.dt_s, self.params.environment, self.rng,
+                                       self._gust)
+        out = np.zeros((n if log else 0, LOG_SIZE))
+        status = np.zeros(3, dtype=np.int64)
+        g = self.gains[self.controller].as_array()
+        self._rest_s[0], self._rest_s[1] = stop_arg
+        if stop_rule != STOP_LANDED:
+            self._rest_s[2] = 0.0
+        run_closed_loop(self.plant_kind, CTRL_NAMES[self.controller], self.x, self.cstate,
+                        self.pp, g, self.cs, np.ascontiguousarray(ref), wind, self.dt_s,
+                        self.substeps, out, stop_rule, self._rest_s, status)
+        steps = int(status[0])
+        self.t_s += steps * self.dt_s
+        if log and steps:
+            self.last_u = out[steps - 1, 9:13].copy()
+            self.last_act = out[steps - 1, 13:17].copy()
+        return ChunkResult(steps, int(status[1]), int(status[2]), out[:steps])
+
+    # -- readings -------------------------------------------------------------------
+
+    @property
+    def pos_ned(self) -> np.ndarray:
+        return self.x[0:3].copy()
+
+    @property
+    def vel_ned(self) -> np.ndarray:
+        return self.x[3:6].copy()
+
+    @property
+    def euler_rad(self) -> tuple[float, float, float]:
+        """(roll, pitch, yaw) in rad."""
+        if self.plant_kind == PLANT_FULL:
+            return quat_to_euler(self.x[6], self.x[7], self.x[8], self.x[9])
+        return float(self.x[6]), float(self.x[7]), float(self.x[8])
+
+    @property
+    def quaternion(self) -> tuple[float, float, float, float]:
+        """Attitude quaternion (w, x, y, z), body FRD to NED."""
+        if self.plant_kind == PLANT_FULL:
+            return tuple(float(v) for v in self.x[6:10])
+        return euler_to_quat(*self.euler_rad)
+
+    @property
+    def body_rates_rad_s(self) -> tuple[float, float, float]:
+        """Body rates p, q, r (rad/s); the paper plant's Euler rates stand in for them."""
+        if self.plant_kind == PLANT_FULL:
+            return float(self.x[10]), float(self.x[11]), float(self.x[12])
+        return float(self.x[9]), float(self.x[10]), float(self.x[11])
+
+    @property
+    def euler_rates_rad_s(self) -> tuple[float, float, float]:
+        if self.plant_kind == PLANT_FULL:
+            r, p, _ = self.euler_rad
+            return body_rates_to_euler_rates(r, p, self.x[10], self.x[11], self.x[12])
+        return float(self.x[9]), float(self.x[10]), float(self.x[11])
+
+    @property
+    def altitude_m(self) -> float:
+        return float(-self.x[2])
+
+    @property
+    def hover_thrust_n(self) -> float:
+        return self.params.airframe.mass_kg * self.params.airframe.gravity_m_s2
+
+    def heading_deg(self) -> float:
+        """Heading 0..360 deg."""
+        return math.degrees(self.euler_rad[2]) % 360.0

@@ -1,0 +1,362 @@
+"""The thin UDP shell: pymavlink-style endpoints, non-blocking sockets, optional signing.
+
+This is the only MAVLink module that does socket I/O (and, for signing timestamps,
+reads the wall clock through an injectable ``clock``). Everything it returns is a
+decoded pymavlink message; the vehicle's protocol handlers decide what to answer.
+
+Peers: a peer is ``(socket_index, (ip, port))``. Every ``udpout`` endpoint is a peer
+from the start; anyone who sends us a valid message on any socket becomes a learned
+peer and is answered from the socket it wrote to, so replies reach it through NAT-less
+loopback exactly as pymavlink's ``udpin`` does. Each peer has its own pymavlink
+``MAVLink`` object, used both to parse what it sends (per-peer stream state) and to
+encode what we send it (per-peer sequence numbers). Each UDP datagram is parsed on its
+own: a truncated packet at the end of a datagram is a parse error, never glued to the
+next datagram.
+
+Signing (MAVLink 2, pymavlink's built-in implementation): with ``signing_key`` (32
+bytes) every outgoing message is signed, sharing one ``MAVLinkSigning`` state (key,
+link id, monotonic timestamp in 10 us units since 2015-01-01, replay table) across
+all peers. Incoming messages:
+- good signature: returned, ``trusted(msg)`` is True;
+- no signature (or MAVLink 1): returned but ``trusted(msg)`` is False and counted in
+  ``stats.unsigned_received`` - the vehicle may answer reads but must refuse state
+  changes;
+- bad signature or replayed/old timestamp: dropped, counted in
+  ``stats.bad_signatures``. (pymavlink itself would either raise "Invalid signature"
+  or, with an allow-unsigned callback, silently pass it as unsigned; we check the
+  header's signed flag against ``msg._signed`` to tell the cases apart.)
+Without a key every message is trusted and nothing is signed.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import socket
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Literal
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+Message = mavlink2.MAVLink_message
+Address = tuple[str, int]
+Peer = tuple[int, Address]
+
+SIGNING_KEY_LEN = 32
+SIGNING_EPOCH_UNIX_S = 1420070400  # 2015-01-01T00:00:00Z, MAVLink signing epoch
+_MAX_DATAGRAM = 65535
+_SCHEMES: Mapping[str, Literal["in", "out"]] = MappingProxyType(
+    {"udpin": "in", "udp": "in", "udpout": "out"}
+)
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """One UDP endpoint: ``mode`` 'in' binds (host, port), 'out' sends to (host, port)."""
+
+    mode: Literal["in", "out"]
+    host: str
+    port: int
+
+    @property
+    def url(self) -> str:
+        """pymavlink-style URL for this endpoint."""
+        return f"udp{self.mode}:{self.host}:{self.port}"
+
+
+def parse_endpoint(url: str) -> Endpoint:
+    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT`` or ``udp:HOST:PORT`` (= udpin).
+
+    HOST is an IPv4 address or host name; PORT is 1..65535 (0 allowed for udpin,
+    meaning an ephemeral port). Raises ValueError with the reason for anything else.
+    """
+    if not isinstance(url, str):
+        raise ValueError(f"endpoint must be a string like udpout:127.0.0.1:14550, got {url!r}")
+    text = url.strip()
+    scheme, sep, rest = text.partition(":")
+    mode = _SCHEMES.get(scheme.lower())
+    if not sep or mode is None:
+        raise ValueError(
+            f"bad endpoint {url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT or udp:HOST:PORT"
+        )
+    host, sep, port_text = rest.rpartition(":")
+    if not sep or not host:
+        raise ValueError(f"bad endpoint {url!r}: missing HOST or PORT (want {scheme}:HOST:PORT)")
+    if ":" in host or "[" in host:
+        raise ValueError(f"bad endpoint {url!r}: IPv6 addresses are not supported")
+    if not port_text.isdigit():
+        raise ValueError(f"bad endpoint {url!r}: port {port_text!r} is not a number")
+    port = int(port_text)
+    low = 0 if mode == "in" else 1
+    if not low <= port <= 65535:
+        raise ValueError(f"bad endpoint {url!r}: port must be in {low}..65535")
+    return Endpoint(mode, host, port)
+
+
+@dataclass
+class LinkStats:
+    """Traffic counters for one UdpLinks (all peers together)."""
+
+    datagrams_received: int = 0
+    bytes_received: int = 0
+    messages_received: int = 0
+    parse_errors: int = 0
+    unknown_messages: int = 0
+    unsigned_received: int = 0
+    bad_signatures: int = 0
+    messages_sent: int = 0
+    bytes_sent: int = 0
+    send_errors: int = 0
+
+
+def _resolve(host: str, port: int, url: str) -> Address:
+    try:
+        info = socket.getaddrinfo(host, port, socket.AF_INET, socket.SOCK_DGRAM)
+    except socket.gaierror as exc:
+        raise OSError(f"{url}: cannot resolve host {host!r}: {exc}") from exc
+    ip, resolved_port = info[0][4][:2]
+    return ip, resolved_port
+
+
+def _allow_unsigned(mav: mavlink2.MAVLink, msg_id: int) -> bool:
+    """Let unsigned messages through pymavlink; UdpLinks flags them instead of dropping."""
+    del mav, msg_id
+    return True
+
+
+class UdpLinks:
+    """Non-blocking UDP links for one MAVLink component (see the module docstring).
+
+    ``endpoints`` are Endpoint objects or URLs. ``clock`` (Unix seconds) only feeds
+    the signing timestamp. ``max_datagrams`` bounds the work of one ``receive`` call
+    per socket.
+    """
+
+    def __init__(
+        self,
+        endpoints: Iterable[Endpoint | str],
+        sysid: int = 1,
+        compid: int = 1,
+        signing_key: bytes | None = None,
+        link_id: int = 0,
+        clock: Callable[[], float] = time.time,
+        max_datagrams: int = 1000,
+    ) -> None:
+        self.endpoints: tuple[Endpoint, ...] = tuple(
+            e if isinstance(e, Endpoint) else parse_endpoint(e) for e in endpoints
+        )
+        if not self.endpoints:
+            raise ValueError("at least one endpoint is needed")
+        self.sysid = sysid
+        self.compid = compid
+        self.stats = LinkStats()
+        self._clock = clock
+        self._max_datagrams = max_datagrams
+        self._signing: mavlink2.MAVLinkSigning | None = None
+        if signing_key is not None:
+            key = bytes(signing_key)
+            if len(key) != SIGNING_KEY_LEN:
+                raise ValueError(f"signing key must be {SIGNING_KEY_LEN} bytes, got {len(key)}")
+            if not 0 <= link_id <= 255:
+                raise ValueError("link_id must be 0..255")
+            signing = mavlink2.MAVLinkSigning()
+            signing.secret_key = key
+            signing.sign_outgoing = True
+            signing.link_id = link_id
+            signing.allow_unsigned_callback = _allow_unsigned
+            signing.timestamp = self._signing_now()
+            self._signing = signing
+        self._socks: list[socket.socket] = []
+        self._mavs: dict[Peer, mavlink2.MAVLink] = {}  # known peers, insertion ordered
+        self._closed = False
+        try:
+            for index, endpoint in enumerate(self.endpoints):
+                self._open(index, endpoint)
+        except BaseException:
+            self.close()
+            raise
+
+    # ---- setup ---------------------------------------------------------------------
+
+    def _open(self, index: int, endpoint: Endpoint) -> None:
+        addr = _resolve(endpoint.host, endpoint.port, endpoint.url)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._socks.append(sock)
+        sock.setblocking(False)
+        if endpoint.mode == "in":
+            try:
+                sock.bind(addr)
+            except OSError as exc:
+                raise OSError(exc.errno, f"{endpoint.url}: cannot bind {addr}: {exc.strerror}") \
+                    from exc
+            return
+        if ipaddress.ip_address(addr[0]).is_loopback:
+            sock.bind(("127.0.0.1", 0))  # stay on loopback; replies come back here
+        self._mavs[(index, addr)] = self._new_mav()
+
+    def _new_mav(self) -> mavlink2.MAVLink:
+        mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
+        mav.robust_parsing = True
+        if self._signing is not None:
+            mav.signing = self._signing
+        return mav
+
+    def _signing_now(self) -> int:
+        return max(0, int((self._clock() - SIGNING_EPOCH_UNIX_S) * 100_000))
+
+    # ---- queries -------------------------------------------------------------------
+
+    @property
+    def signing(self) -> bool:
+        """True when a signing key is configured."""
+        return self._signing is not None
+
+    @property
+    def peers(self) -> tuple[Peer, ...]:
+        """udpout endpoints and learned peers, in the order they became known."""
+        return tuple(self._mavs)
+
+    def local_address(self, index: int) -> Address:
+        """(ip, port) socket ``index`` is bound to (useful with udpin port 0)."""
+        host, port = self._socks[index].getsockname()[:2]
+        return host, port
+
+    def trusted(self, msg: Message) -> bool:
+        """True if ``msg`` may change state: signing is off, or it had a good signature."""
+        return self._signing is None or bool(getattr(msg, "_signed", False))
+
+    # ---- receive -------------------------------------------------------------------
+
+    def receive(self) -> list[tuple[Peer, Message]]:
+        """Read every pending datagram on every socket; return (peer, message) pairs.
+
+        Bad data, unknown message ids and badly signed messages are counted and dropped.
+        A sender becomes a learned peer when it sends at least one valid message.
+        """
+        self._check_open()
+        out: list[tuple[Peer, Message]] = []
+        for index, sock in enumerate(self._socks):
+            for _ in range(self._max_datagrams):
+                try:
+                    data, addr = sock.recvfrom(_MAX_DATAGRAM)
+                except BlockingIOError:
+                    break
+                except (ConnectionRefusedError, ConnectionResetError):
+                    continue  # ICMP port unreachable from an earlier send; not fatal
+                except OSError:
+                    self.stats.parse_errors += 1
+                    break
+                self.stats.datagrams_received += 1
+                self.stats.bytes_received += len(data)
+                peer: Peer = (index, (addr[0], addr[1]))
+                out.extend(self._parse_datagram(peer, data))
+        return out
+
+    def _parse_datagram(self, peer: Peer, data: bytes) -> list[tuple[Peer, Message]]:
+        known = peer in self._mavs
+        mav = self._mavs[peer] if known else self._new_mav()
+        good: list[tuple[Peer, Message]] = []
+        chunk: bytes = data
+        while True:
+            try:
+                msg = mav.parse_char(chunk)
+            except mavlink2.MAVError:
+                self.stats.parse_errors += 1
+                break
+            chunk = b""
+            if msg is None:
+                break
+            if self._accept(msg):
+                good.append((peer, msg))
+        if mav.buf_len() > 0:  # truncated packet: datagrams never continue each other
+            self.stats.parse_errors += 1
+            mav.buf = bytearray()
+            mav.buf_index = 0
+            mav.expected_length = mavlink2.HEADER_LEN_V1 + 2
+        if good and not known:
+            self._mavs[peer] = mav
+        self.stats.messages_received += len(good)
+        return good
+
+    def _accept(self, msg: Message) -> bool:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            reason = str(getattr(msg, "reason", ""))
+            if self._signing is not None and "signature" in reason.lower():
+                self.stats.bad_signatures += 1
+            else:
+                self.stats.parse_errors += 1
+            return False
+        if kind.startswith("UNKNOWN_"):
+            self.stats.unknown_messages += 1
+            return False
+        if self._signing is None:
+            return True
+        signed_flag = bool(msg._header.incompat_flags & mavlink2.MAVLINK_IFLAG_SIGNED)
+        is_good = bool(getattr(msg, "_signed", False))
+        if signed_flag and not is_good:
+            self.stats.bad_signatures += 1
+            return False
+        if not is_good:
+            self.stats.unsigned_received += 1
+        return True
+
+    # ---- send ----------------------------------------------------------------------
+
+    def send(self, peer: Peer, msg: Message) -> bool:
+        """Encode ``msg`` for ``peer`` (its own seq, signed if configured) and send it.
+
+        Returns False if the OS refused the datagram (counted in stats.send_errors).
+        Raises KeyError for a peer that is neither a udpout endpoint nor learned.
+        """
+        self._check_open()
+        mav = self._mavs.get(peer)
+        if mav is None:
+            raise KeyError(f"unknown peer {peer}")
+        if self._signing is not None:
+            self._signing.timestamp = max(self._signing.timestamp, self._signing_now())
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) % 256
+        try:
+            self._socks[peer[0]].sendto(buf, peer[1])
+        except OSError:  # full buffer, unreachable, refused: UDP drops, so do we
+            self.stats.send_errors += 1
+            return False
+        self.stats.messages_sent += 1
+        self.stats.bytes_sent += len(buf)
+        return True
+
+    def broadcast(self, msg: Message) -> int:
+        """Send ``msg`` once to every known remote address; returns how many got it.
+
+        If one remote address is known on several sockets, the first-known peer is used.
+        """
+        self._check_open()
+        seen: set[Address] = set()
+        sent = 0
+        for peer in list(self._mavs):
+            if peer[1] in seen:
+                continue
+            seen.add(peer[1])
+            sent += self.send(peer, msg)
+        return sent
+
+    # ---- lifetime ------------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("UdpLinks is closed")
+
+    def close(self) -> None:
+        """Close every socket (idempotent)."""
+        self._closed = True
+        for sock in self._socks:
+            sock.close()
+
+    def __enter__(self) -> UdpLinks:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()

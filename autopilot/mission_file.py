@@ -1,0 +1,531 @@
+"""Mission files (YAML, format version 1): load, validate, dump.
+
+The format is documented in ``missions/README.md`` (DESIGN.md section 6).  Every error
+is a :class:`MissionFileError` whose message names the file, the item (counted from 1,
+as a reader counts the entries of the list) and the key, for example::
+
+    missions/bad.yaml: item 2 (waypoint): key 'zz' is not allowed (allowed: x, y, z, ...)
+
+Mission files use the paper's axes: ``x`` north, ``y`` east, ``z`` altitude above home,
+metres.  Angles are degrees (``yaw_deg``) except the Lissajous rates and phases, which
+are radians as in the paper's equations 41-42.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import re
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from autopilot.mission_items import (
+    ChangeSpeed,
+    Delay,
+    Home,
+    Land,
+    Lissajous,
+    Mission,
+    MissionItem,
+    ReturnToLaunch,
+    Takeoff,
+    Waypoint,
+)
+
+FORMAT_VERSION = 1
+
+TOP_KEYS = ("version", "name", "description", "speed_m_s", "acceptance_radius_m", "home", "items")
+HOME_KEYS = ("lat_deg", "lon_deg", "alt_m")
+ITEM_KEYS: dict[str, tuple[str, ...]] = {
+    "takeoff": ("z",),
+    "waypoint": ("x", "y", "z", "hold_s", "yaw_deg", "step"),
+    "lissajous": (
+        "ax_m", "ay_m", "wx_rad_s", "wy_rad_s", "z", "duration_s",
+        "x0", "y0", "px_rad", "py_rad", "yaw_deg",
+    ),
+    "land": ("x", "y"),
+    "rtl": (),
+    "delay": ("seconds",),
+    "change_speed": ("speed_m_s",),
+}
+"""Allowed keys of each item kind, in documentation order."""
+
+
+class MissionFileError(ValueError):
+    """A mission file (or mission dict) that cannot be used.
+
+    ``source`` is the file name, ``item`` the 1-based item number (or None for the top
+    level), ``key`` the offending key (or None).
+    """
+
+    def __init__(
+        self, message: str, *, source: str = "", item: int | None = None, key: str | None = None
+    ) -> None:
+        super().__init__(message)
+        self.source = source
+        self.item = item
+        self.key = key
+
+
+# --------------------------------------------------------------------------- YAML reading
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader with YAML 1.2 floats (``1e-3``) and an error on duplicate keys."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _construct_mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: dict[Any, int] = {}
+    for key_node, _value_node in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None,
+                f"duplicate key {key!r} (first at line {seen[key] + 1})",
+                key_node.start_mark,
+            )
+        seen[key] = key_node.start_mark.line
+    return loader.construct_mapping(node, deep=deep)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _read_yaml(path: Path, source: str) -> Any:
+    """Read and parse a YAML file; every failure becomes a MissionFileError."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise MissionFileError(f"{source}: file not found", source=source) from None
+    except IsADirectoryError:
+        raise MissionFileError(f"{source}: is a directory, not a file", source=source) from None
+    except UnicodeDecodeError as exc:
+        raise MissionFileError(
+            f"{source}: not UTF-8 text (byte {exc.start})", source=source
+        ) from None
+    except OSError as exc:
+        raise MissionFileError(f"{source}: cannot read: {exc.strerror}", source=source) from None
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        what = exc.problem or exc.context or "syntax error"
+        raise MissionFileError(f"{source}: invalid YAML{where}: {what}", source=source) from None
+    except yaml.YAMLError as exc:
+        raise MissionFileError(f"{source}: invalid YAML: {exc}", source=source) from None
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _describe(value: Any) -> str:
+    """Short human description of a YAML value, for error messages."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return f"boolean {'true' if value else 'false'}"
+    if isinstance(value, (int, float)):
+        return f"number {_num(value)}"
+    if isinstance(value, str):
+        shown = value if len(value) <= 40 else value[:37] + "..."
+        return f"string {shown!r}"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "a mapping"
+    return type(value).__name__
+
+
+def _suggest(word: str, choices: tuple[str, ...] | list[str]) -> str:
+    close = difflib.get_close_matches(word, choices, n=1, cutoff=0.6)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+class _Ctx:
+    """Where we are in the document: builds messages and raises errors."""
+
+    def __init__(
+        self,
+        source: str,
+        item: int | None = None,
+        kind: str | None = None,
+        section: str | None = None,
+    ) -> None:
+        self.source = source
+        self.item = item
+        self.kind = kind
+        self.section = section
+
+    def where(self) -> str:
+        if self.section is not None:
+            return f"{self.source}: {self.section}:"
+        if self.item is None:
+            return f"{self.source}:"
+        if self.kind is None:
+            return f"{self.source}: item {self.item}:"
+        return f"{self.source}: item {self.item} ({self.kind}):"
+
+    def fail(self, text: str, key: str | None = None) -> MissionFileError:
+        return MissionFileError(
+            f"{self.where()} {text}", source=self.source, item=self.item, key=key
+        )
+
+
+def _check_keys(ctx: _Ctx, data: Mapping, allowed: tuple[str, ...], what: str = "key") -> None:
+    for key in data:
+        if not isinstance(key, str):
+            raise ctx.fail(f"{what} {key!r} is not a name (keys must be strings)", key=str(key))
+        if key not in allowed:
+            listed = ", ".join(allowed) if allowed else "none"
+            raise ctx.fail(
+                f"{what} '{key}' is not allowed (allowed: {listed}){_suggest(key, allowed)}",
+                key=key,
+            )
+
+
+def _number(
+    ctx: _Ctx,
+    data: Mapping,
+    key: str,
+    *,
+    default: float | None = None,
+    required: bool = False,
+    check: Callable[[float], bool] | None = None,
+    rule: str = "",
+) -> float | None:
+    """Read a finite number; ``check``/``rule`` state a range such as '> 0 m/s'."""
+    if key not in data:
+        if required:
+            raise ctx.fail(f"key '{key}' is missing (it is required)", key=key)
+        return default
+    value = data[key]
+    if value is None:
+        raise ctx.fail(f"key '{key}' has no value (expected a number)", key=key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ctx.fail(f"key '{key}' must be a number, got {_describe(value)}", key=key)
+    number = float(value)
+    if not math.isfinite(number):
+        raise ctx.fail(f"key '{key}' must be a finite number, got {_num(number)}", key=key)
+    if check is not None and not check(number):
+        raise ctx.fail(f"key '{key}' must be {rule}, got {_num(number)}", key=key)
+    return number
+
+
+def _positive(ctx: _Ctx, data: Mapping, key: str, unit: str, **kw: Any) -> float | None:
+    return _number(ctx, data, key, check=lambda v: v > 0.0, rule=f"> 0 {unit}".rstrip(), **kw)
+
+
+def _non_negative(ctx: _Ctx, data: Mapping, key: str, unit: str, **kw: Any) -> float | None:
+    return _number(ctx, data, key, check=lambda v: v >= 0.0, rule=f">= 0 {unit}".rstrip(), **kw)
+
+
+def _bool(ctx: _Ctx, data: Mapping, key: str, default: bool) -> bool:
+    if key not in data:
+        return default
+    value = data[key]
+    if not isinstance(value, bool):
+        raise ctx.fail(f"key '{key}' must be true or false, got {_describe(value)}", key=key)
+    return value
+
+
+def _string(ctx: _Ctx, data: Mapping, key: str, *, required: bool, default: str = "") -> str:
+    if key not in data:
+        if required:
+            raise ctx.fail(f"key '{key}' is missing (it is required)", key=key)
+        return default
+    value = data[key]
+    if not isinstance(value, str):
+        raise ctx.fail(f"key '{key}' must be a string, got {_describe(value)}", key=key)
+    if required and not value.strip():
+        raise ctx.fail(f"key '{key}' must not be empty", key=key)
+    return value
+
+
+def _params(ctx: _Ctx, value: Any) -> Mapping:
+    """The mapping under an item's kind key (``land:`` with nothing counts as ``{}``)."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ctx.fail(
+            f"the value must be a mapping of keys, e.g. '{ctx.kind}: {_EXAMPLES[ctx.kind]}', "
+            f"got {_describe(value)}"
+        )
+    return value
+
+
+_EXAMPLES = {
+    "takeoff": "{z: 5}",
+    "waypoint": "{x: 5, y: 0, z: 5}",
+    "lissajous": "{ax_m: 3, ay_m: 3, wx_rad_s: 0.0785, wy_rad_s: 0.157, z: 3, duration_s: 80}",
+    "land": "{}",
+    "rtl": "{}",
+    "delay": "{seconds: 2}",
+    "change_speed": "{speed_m_s: 2}",
+}
+
+
+def _parse_takeoff(ctx: _Ctx, p: Mapping) -> Takeoff:
+    return Takeoff(alt_m=_positive(ctx, p, "z", "m", required=True))
+
+
+def _parse_waypoint(ctx: _Ctx, p: Mapping) -> Waypoint:
+    return Waypoint(
+        north_m=_number(ctx, p, "x", required=True),
+        east_m=_number(ctx, p, "y", required=True),
+        alt_m=_non_negative(ctx, p, "z", "m", required=True),
+        hold_s=_non_negative(ctx, p, "hold_s", "s", default=0.0),
+        yaw_deg=_number(ctx, p, "yaw_deg", default=None),
+        step=_bool(ctx, p, "step", False),
+    )
+
+
+def _parse_lissajous(ctx: _Ctx, p: Mapping) -> Lissajous:
+    return Lissajous(
+        ax_m=_number(ctx, p, "ax_m", required=True),
+        ay_m=_number(ctx, p, "ay_m", required=True),
+        wx_rad_s=_number(ctx, p, "wx_rad_s", required=True),
+        wy_rad_s=_number(ctx, p, "wy_rad_s", required=True),
+        alt_m=_non_negative(ctx, p, "z", "m", required=True),
+        duration_s=_positive(ctx, p, "duration_s", "s", required=True),
+        x0_m=_number(ctx, p, "x0", default=0.0),
+        y0_m=_number(ctx, p, "y0", default=0.0),
+        px_rad=_number(ctx, p, "px_rad", default=0.0),
+        py_rad=_number(ctx, p, "py_rad", default=0.0),
+        yaw_deg=_number(ctx, p, "yaw_deg", default=0.0),
+    )
+
+
+def _parse_land(ctx: _Ctx, p: Mapping) -> Land:
+    if ("x" in p) != ("y" in p):
+        missing = "y" if "x" in p else "x"
+        raise ctx.fail(
+            f"key '{missing}' is missing (give both x and y to land at a point, "
+            "or neither to land where the vehicle is)",
+            key=missing,
+        )
+    return Land(north_m=_number(ctx, p, "x"), east_m=_number(ctx, p, "y"))
+
+
+def _parse_rtl(ctx: _Ctx, p: Mapping) -> ReturnToLaunch:
+    return ReturnToLaunch()
+
+
+def _parse_delay(ctx: _Ctx, p: Mapping) -> Delay:
+    return Delay(seconds=_non_negative(ctx, p, "seconds", "s", required=True))
+
+
+def _parse_change_speed(ctx: _Ctx, p: Mapping) -> ChangeSpeed:
+    return ChangeSpeed(speed_m_s=_positive(ctx, p, "speed_m_s", "m/s", required=True))
+
+
+_PARSERS: dict[str, Callable[[_Ctx, Mapping], MissionItem]] = {
+    "takeoff": _parse_takeoff,
+    "waypoint": _parse_waypoint,
+    "lissajous": _parse_lissajous,
+    "land": _parse_land,
+    "rtl": _parse_rtl,
+    "delay": _parse_delay,
+    "change_speed": _parse_change_speed,
+}
+
+
+def _parse_item(source: str, number: int, entry: Any) -> MissionItem:
+    ctx = _Ctx(source, number)
+    hint = "e.g. '- waypoint: {x: 5, y: 0, z: 5}'"
+    if not isinstance(entry, dict):
+        extra = ""
+        if isinstance(entry, str) and entry in ITEM_KEYS:
+            extra = f" (write '{entry}: {{}}')"
+        raise ctx.fail(
+            f"must be a mapping with exactly one key naming its kind, {hint}; "
+            f"got {_describe(entry)}{extra}"
+        )
+    if len(entry) != 1:
+        keys = ", ".join(str(k) for k in entry) or "no keys"
+        raise ctx.fail(
+            f"must be a mapping with exactly one key naming its kind, {hint}; "
+            f"got {len(entry)} keys ({keys})"
+        )
+    ((kind, value),) = entry.items()
+    kinds = tuple(ITEM_KEYS)
+    if not isinstance(kind, str) or kind not in ITEM_KEYS:
+        raise ctx.fail(
+            f"unknown item kind '{kind}' (known: {', '.join(kinds)})"
+            f"{_suggest(str(kind), kinds)}",
+            key=str(kind),
+        )
+    ctx.kind = kind
+    params = _params(ctx, value)
+    _check_keys(ctx, params, ITEM_KEYS[kind])
+    return _PARSERS[kind](ctx, params)
+
+
+def _parse_home(source: str, value: Any) -> Home:
+    ctx = _Ctx(source)
+    if not isinstance(value, dict):
+        raise ctx.fail(
+            "key 'home' must be a mapping {lat_deg, lon_deg, alt_m}, "
+            f"got {_describe(value)}", key="home"
+        )
+    home_ctx = _Ctx(source, section="home")
+    _check_keys(home_ctx, value, HOME_KEYS)
+    lat = _number(home_ctx, value, "lat_deg", required=True,
+                  check=lambda v: -90.0 <= v <= 90.0, rule="between -90 and 90 degrees")
+    lon = _number(home_ctx, value, "lon_deg", required=True,
+                  check=lambda v: -180.0 <= v <= 180.0, rule="between -180 and 180 degrees")
+    alt = _number(home_ctx, value, "alt_m", required=True)
+    return Home(lat_deg=lat, lon_deg=lon, alt_m=alt)
+
+
+def parse_mission(data: dict, source: str) -> Mission:
+    """Validate a mission already read from YAML (``source`` names it in errors)."""
+    ctx = _Ctx(source)
+    if not isinstance(data, dict):
+        raise ctx.fail(
+            "the top level must be a mapping with 'name' and 'items' keys, "
+            f"got {_describe(data)}"
+        )
+    _check_keys(ctx, data, TOP_KEYS, what="top-level key")
+    if "version" in data:
+        version = data["version"]
+        if isinstance(version, bool) or version != FORMAT_VERSION:
+            raise ctx.fail(
+                f"key 'version' must be {FORMAT_VERSION} (the only format version), "
+                f"got {_describe(version)}", key="version"
+            )
+    name = _string(ctx, data, "name", required=True)
+    description = _string(ctx, data, "description", required=False)
+    speed = _positive(ctx, data, "speed_m_s", "m/s", default=1.0)
+    radius = _positive(ctx, data, "acceptance_radius_m", "m", default=0.2)
+    home = _parse_home(source, data["home"]) if "home" in data else None
+    if "items" not in data:
+        raise ctx.fail("key 'items' is missing (it is required)", key="items")
+    entries = data["items"]
+    if not isinstance(entries, list):
+        raise ctx.fail(f"key 'items' must be a list, got {_describe(entries)}", key="items")
+    if not entries:
+        raise ctx.fail("key 'items' is empty: a mission needs at least one item", key="items")
+    items = tuple(_parse_item(source, i + 1, entry) for i, entry in enumerate(entries))
+    return Mission(
+        name=name, items=items, description=description, speed_m_s=speed,
+        acceptance_radius_m=radius, home=home, source=source,
+    )
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a YAML mission file; raises MissionFileError."""
+    source = str(path)
+    data = _read_yaml(Path(path), source)
+    if data is None:
+        raise MissionFileError(f"{source}: the file is empty", source=source)
+    return parse_mission(data, source)
+
+
+# --------------------------------------------------------------------------- dumping
+
+
+def _num(value: float) -> str:
+    """A number as YAML text that reads back exactly (and as a number in any YAML)."""
+    value = float(value)
+    if math.isnan(value):
+        return ".nan"
+    if math.isinf(value):
+        return ".inf" if value > 0 else "-.inf"
+    if value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    text = repr(value)
+    if "e" in text and "." not in text:  # YAML 1.1 needs a dot in a float
+        mantissa, exponent = text.split("e")
+        text = f"{mantissa}.0e{exponent}"
+    return text
+
+
+_PLAIN = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-. ]*$")
+_RESERVED = {"y", "n", "yes", "no", "on", "off", "true", "false", "null", "nan", "inf"}
+
+
+def _str(value: str) -> str:
+    if _PLAIN.match(value) and value.lower() not in _RESERVED and not value.endswith(" "):
+        return value
+    return json.dumps(value, ensure_ascii=False)
+
+
+def _flow(pairs: list[tuple[str, str]]) -> str:
+    return "{" + ", ".join(f"{k}: {v}" for k, v in pairs) + "}"
+
+
+def _item_yaml(item: MissionItem) -> str:
+    """One item as ``kind: {key: value, ...}`` (defaults left out)."""
+    pairs: list[tuple[str, str]] = []
+    if isinstance(item, Takeoff):
+        kind, pairs = "takeoff", [("z", _num(item.alt_m))]
+    elif isinstance(item, Waypoint):
+        kind = "waypoint"
+        pairs = [("x", _num(item.north_m)), ("y", _num(item.east_m)), ("z", _num(item.alt_m))]
+        if item.hold_s != 0.0:
+            pairs.append(("hold_s", _num(item.hold_s)))
+        if item.yaw_deg is not None:
+            pairs.append(("yaw_deg", _num(item.yaw_deg)))
+        if item.step:
+            pairs.append(("step", "true"))
+    elif isinstance(item, Lissajous):
+        kind = "lissajous"
+        pairs = [
+            ("ax_m", _num(item.ax_m)), ("ay_m", _num(item.ay_m)),
+            ("wx_rad_s", _num(item.wx_rad_s)), ("wy_rad_s", _num(item.wy_rad_s)),
+            ("z", _num(item.alt_m)), ("duration_s", _num(item.duration_s)),
+        ]
+        for key, value in (("x0", item.x0_m), ("y0", item.y0_m), ("px_rad", item.px_rad),
+                           ("py_rad", item.py_rad), ("yaw_deg", item.yaw_deg)):
+            if value != 0.0:
+                pairs.append((key, _num(value)))
+    elif isinstance(item, Land):
+        kind = "land"
+        if item.north_m is not None and item.east_m is not None:
+            pairs = [("x", _num(item.north_m)), ("y", _num(item.east_m))]
+    elif isinstance(item, ReturnToLaunch):
+        kind = "rtl"
+    elif isinstance(item, Delay):
+        kind, pairs = "delay", [("seconds", _num(item.seconds))]
+    elif isinstance(item, ChangeSpeed):
+        kind, pairs = "change_speed", [("speed_m_s", _num(item.speed_m_s))]
+    else:
+        raise TypeError(f"not a mission item: {item!r}")
+    return f"{kind}: {_flow(pairs)}"
+
+
+def dump_mission(mission: Mission) -> str:
+    """The mission as version-1 YAML text; ``load_mission`` of it gives an equal Mission."""
+    lines = [f"version: {FORMAT_VERSION}", f"name: {_str(mission.name)}"]
+    if mission.description:
+        lines.append(f"description: {_str(mission.description)}")
+    lines.append(f"speed_m_s: {_num(mission.speed_m_s)}")
+    lines.append(f"acceptance_radius_m: {_num(mission.acceptance_radius_m)}")
+    if mission.home is not None:
+        h = mission.home
+        lines.append(
+            "home: " + _flow([("lat_deg", _num(h.lat_deg)), ("lon_deg", _num(h.lon_deg)),
+                              ("alt_m", _num(h.alt_m))])
+        )
+    lines.append("items:")
+    lines.extend(f"  - {_item_yaml(item)}" for item in mission.items)
+    return "\n".join(lines) + "\n"

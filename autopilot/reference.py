@@ -1,0 +1,252 @@
+"""Time-parameterised reference segments: position, velocity, acceleration and yaw.
+
+Every segment maps time since its start ``t`` (s, array) to reference rows laid out as
+``autopilot.control.layout`` says (NED metres, m/s, m/s^2, yaw rad, yaw rate rad/s).
+Waypoint legs follow a smooth speed profile: cosine ramps to the cruise speed and back,
+so velocity and acceleration are continuous.  The paper's raw step setpoints are the
+``StepSegment``.  Lissajous trajectories are analytic, entered and left through a smooth
+time warp so the vehicle starts and ends them at rest.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from autopilot.control.layout import R_ACC, R_POS, R_VEL, R_YAW, R_YAW_RATE, REF_SIZE
+
+MAX_ACCEL_M_S2 = 1.0
+LAND_BELOW_GROUND_M = 1.0
+
+
+def _rows(n: int) -> np.ndarray:
+    return np.zeros((n, REF_SIZE))
+
+
+def profile(t: np.ndarray, distance_m: float, speed_m_s: float, accel_m_s2: float
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Distance, speed and acceleration along a rest-to-rest leg; and its duration (s).
+
+    Cosine ramps of length ``Ta = pi*v/(2*a_max)``; a leg shorter than ``v*Ta`` lowers
+    its peak speed so the ramps still fit.
+    """
+    if distance_m <= 1e-9:
+        z = np.zeros_like(t)
+        return z, z.copy(), z.copy(), 0.0
+    v = speed_m_s
+    ta = math.pi * v / (2.0 * accel_m_s2)
+    if distance_m < v * ta:
+        # Peak speed v with ramps ta = pi v / (2a) covering distance v*ta = d.
+        v = math.sqrt(2.0 * accel_m_s2 * distance_m / math.pi)
+        ta = distance_m / v
+    total = distance_m / v + ta
+    tc = np.clip(t, 0.0, total)
+    s = np.empty_like(tc)
+    sd = np.empty_like(tc)
+    sdd = np.empty_like(tc)
+    w = math.pi / ta
+    acc = tc < ta
+    dec = tc > total - ta
+    cru = ~(acc | dec)
+    ta_ = tc[acc]
+    s[acc] = 0.5 * v * (ta_ - np.sin(w * ta_) / w)
+    sd[acc] = 0.5 * v * (1.0 - np.cos(w * ta_))
+    sdd[acc] = 0.5 * v * w * np.sin(w * ta_)
+    tr = total - tc[dec]
+    s[dec] = distance_m - 0.5 * v * (tr - np.sin(w * tr) / w)
+    sd[dec] = 0.5 * v * (1.0 - np.cos(w * tr))
+    sdd[dec] = -0.5 * v * w * np.sin(w * tr)
+    s[cru] = 0.5 * v * ta + v * (tc[cru] - ta)
+    sd[cru] = v
+    sdd[cru] = 0.0
+    after = t >= total
+    sd[after] = 0.0
+    sdd[after] = 0.0
+    return s, sd, sdd, total
+
+
+@dataclass(frozen=True)
+class HoldSegment:
+    """Hold a position and heading indefinitely."""
+
+    pos_ned: tuple[float, float, float]
+    yaw_rad: float = 0.0
+    duration_s: float = math.inf
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Reference rows (len(t), 13)."""
+        r = _rows(len(t))
+        r[:, R_POS:R_POS + 3] = self.pos_ned
+        r[:, R_YAW] = self.yaw_rad
+        return r
+
+    @property
+    def end_ned(self) -> tuple[float, float, float]:
+        return self.pos_ned
+
+
+@dataclass(frozen=True)
+class StepSegment(HoldSegment):
+    """The paper's raw step setpoint: the target at once (duration 0, then held)."""
+
+    duration_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class LineSegment:
+    """Straight rest-to-rest leg at a cruise speed, yaw blended along the same profile."""
+
+    start_ned: tuple[float, float, float]
+    end_ned: tuple[float, float, float]
+    speed_m_s: float
+    yaw_start_rad: float = 0.0
+    yaw_end_rad: float = 0.0
+    accel_m_s2: float = MAX_ACCEL_M_S2
+
+    @property
+    def duration_s(self) -> float:
+        d = math.dist(self.start_ned, self.end_ned)
+        return profile(np.zeros(1), d, self.speed_m_s, self.accel_m_s2)[3]
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Reference rows (len(t), 13)."""
+        a = np.asarray(self.start_ned)
+        b = np.asarray(self.end_ned)
+        d = float(np.linalg.norm(b - a))
+        s, sd, sdd, total = profile(t, d, self.speed_m_s, self.accel_m_s2)
+        unit = (b - a) / d if d > 1e-9 else np.zeros(3)
+        r = _rows(len(t))
+        r[:, R_POS:R_POS + 3] = a + np.outer(s, unit)
+        r[:, R_VEL:R_VEL + 3] = np.outer(sd, unit)
+        r[:, R_ACC:R_ACC + 3] = np.outer(sdd, unit)
+        dyaw = (self.yaw_end_rad - self.yaw_start_rad + math.pi) % (2 * math.pi) - math.pi
+        if d > 1e-9:
+            r[:, R_YAW] = self.yaw_start_rad + dyaw * s / d
+            r[:, R_YAW_RATE] = dyaw * sd / d
+        else:
+            r[:, R_YAW] = self.yaw_end_rad
+        return r
+
+
+def _warp(t: np.ndarray, ramp_s: float, length_s: float
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Smooth time warp tau(t) with tau' from 0 to 1 over ``ramp_s`` and back to 0 at the end.
+
+    Returns tau, tau', tau'' and the wall duration for a trajectory of ``length_s``.
+    """
+    total = length_s + ramp_s
+    tc = np.clip(t, 0.0, total)
+    w = math.pi / ramp_s
+    tau = tc - ramp_s / 2.0
+    td = np.ones_like(tc)
+    tdd = np.zeros_like(tc)
+    a = tc < ramp_s
+    ta = tc[a]
+    tau[a] = 0.5 * (ta - np.sin(w * ta) / w)
+    td[a] = 0.5 * (1.0 - np.cos(w * ta))
+    tdd[a] = 0.5 * w * np.sin(w * ta)
+    e = tc > total - ramp_s
+    tr = total - tc[e]
+    tau[e] = length_s - 0.5 * (tr - np.sin(w * tr) / w)
+    td[e] = 0.5 * (1.0 - np.cos(w * tr))
+    tdd[e] = -0.5 * w * np.sin(w * tr)
+    after = t >= total
+    td[after] = 0.0
+    tdd[after] = 0.0
+    return tau, td, tdd, total
+
+
+@dataclass(frozen=True)
+class LissajousSegment:
+    """x = x0 + ax cos(wx tau + px), y = y0 + ay sin(wy tau + py), altitude alt (tau warped)."""
+
+    ax_m: float
+    ay_m: float
+    wx_rad_s: float
+    wy_rad_s: float
+    alt_m: float
+    length_s: float
+    x0_m: float = 0.0
+    y0_m: float = 0.0
+    px_rad: float = 0.0
+    py_rad: float = 0.0
+    yaw_rad: float = 0.0
+    ramp_s: float = 2.0
+
+    @property
+    def duration_s(self) -> float:
+        return self.length_s + self.ramp_s
+
+    def point(self, tau: float) -> tuple[float, float, float]:
+        """NED position at trajectory time ``tau``."""
+        return (self.x0_m + self.ax_m * math.cos(self.wx_rad_s * tau + self.px_rad),
+                self.y0_m + self.ay_m * math.sin(self.wy_rad_s * tau + self.py_rad),
+                -self.alt_m)
+
+    @property
+    def start_ned(self) -> tuple[float, float, float]:
+        return self.point(0.0)
+
+    @property
+    def end_ned(self) -> tuple[float, float, float]:
+        return self.point(self.length_s)
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Reference rows (len(t), 13)."""
+        tau, td, tdd, _ = _warp(t, self.ramp_s, self.length_s)
+        ax, ay, wx, wy = self.ax_m, self.ay_m, self.wx_rad_s, self.wy_rad_s
+        px = wx * tau + self.px_rad
+        py = wy * tau + self.py_rad
+        r = _rows(len(t))
+        r[:, 0] = self.x0_m + ax * np.cos(px)
+        r[:, 1] = self.y0_m + ay * np.sin(py)
+        r[:, 2] = -self.alt_m
+        vx_tau = -ax * wx * np.sin(px)
+        vy_tau = ay * wy * np.cos(py)
+        r[:, 3] = vx_tau * td
+        r[:, 4] = vy_tau * td
+        r[:, 6] = -ax * wx * wx * np.cos(px) * td * td + vx_tau * tdd
+        r[:, 7] = -ay * wy * wy * np.sin(py) * td * td + vy_tau * tdd
+        r[:, R_YAW] = self.yaw_rad
+        return r
+
+
+@dataclass(frozen=True)
+class LandSegment:
+    """Descend at ``descent_m_s`` from ``start_ned`` (ramped in), on through the ground.
+
+    The reference keeps descending to ``LAND_BELOW_GROUND_M`` below the ground so thrust
+    drops after touchdown and the landing detector can see it.
+    """
+
+    start_ned: tuple[float, float, float]
+    descent_m_s: float = 0.5
+    yaw_rad: float = 0.0
+    accel_m_s2: float = 0.5
+
+    @property
+    def duration_s(self) -> float:
+        return math.inf
+
+    @property
+    def end_ned(self) -> tuple[float, float, float]:
+        return (self.start_ned[0], self.start_ned[1], LAND_BELOW_GROUND_M)
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Reference rows (len(t), 13)."""
+        d = max(LAND_BELOW_GROUND_M - self.start_ned[2], 0.0)
+        s, sd, sdd, _ = profile(np.asarray(t, dtype=float), d + 1e-6, self.descent_m_s,
+                                self.accel_m_s2)
+        r = _rows(len(t))
+        r[:, 0] = self.start_ned[0]
+        r[:, 1] = self.start_ned[1]
+        r[:, 2] = self.start_ned[2] + s
+        r[:, 5] = sd
+        r[:, 8] = sdd
+        r[:, R_YAW] = self.yaw_rad
+        return r
+
+
+Segment = HoldSegment | StepSegment | LineSegment | LissajousSegment | LandSegment
