@@ -19,20 +19,19 @@ from autopilot.closed_loop import (
     LOG_ROLL_CMD,
     LOG_SIZE,
     REASON_DIVERGED,
-    REASON_LANDED,
-    STOP_LANDED,
-    STOP_NONE,
 )
 from autopilot.control.layout import R_YAW, REF_SIZE
 from autopilot.flight import Flight
 from autopilot.mission_items import Land, Mission, ReturnToLaunch
 from autopilot.navigator import NavEvent, Navigator, NavSettings
+from autopilot.stepping import (  # noqa: F401  (constants re-exported for callers)
+    LAND_REST_S,
+    LAND_THRUST_FRACTION,
+    MAX_CHUNK_S,
+    SLICE_S,
+    advance_chunk,
+)
 from autopilot.tuning.itae import itae_per_channel
-
-SLICE_S = 0.1
-MAX_CHUNK_S = 20.0
-LAND_REST_S = 0.3
-LAND_THRUST_FRACTION = 0.75
 
 
 @dataclass
@@ -93,32 +92,18 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
     times: list[np.ndarray] = []
     reason = "time limit"
     t_end = flight.t_s + max_time_s
-    landed = False
     while flight.t_s < t_end - 0.5 * dt:
         if nav.done:
             reason = "done"
             break
-        remaining = nav.segment_end_s() - flight.t_s
-        if math.isfinite(remaining) and remaining > SLICE_S:
-            span = min(remaining, MAX_CHUNK_S)
-        else:
-            span = SLICE_S
-        span = min(span, t_end - flight.t_s)
-        n = max(1, int(round(span / dt)))
-        t = flight.t_s + dt * np.arange(1, n + 1)
-        ref = nav.reference(t)
-        phase_landing = nav._phases[0].until == "landed"
-        res = flight.advance(ref, log=True,
-                             stop_rule=STOP_LANDED if phase_landing else STOP_NONE,
-                             stop_arg=(LAND_REST_S, LAND_THRUST_FRACTION))
-        logs.append(res.log)
-        refs.append(ref[:res.steps])
-        times.append(t[:res.steps])
-        if res.reason == REASON_DIVERGED:
+        chunk = advance_chunk(nav, flight, t_end)
+        logs.append(chunk.result.log)
+        refs.append(chunk.ref)
+        times.append(chunk.t_s)
+        if chunk.result.reason == REASON_DIVERGED:
             reason = "diverged"
             break
-        landed = res.reason == REASON_LANDED
-        events += nav.update(flight.t_s, flight.pos_ned, flight.vel_ned, landed)
+        events += chunk.events
     rec = FlightRecord(t_s=np.concatenate(times) if times else np.zeros(0),
                        log=np.concatenate(logs) if logs else np.zeros((0, LOG_SIZE)),
                        ref=np.concatenate(refs) if refs else np.zeros((0, REF_SIZE)),

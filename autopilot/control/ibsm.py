@@ -24,6 +24,7 @@ from autopilot.control.layout import (
     C_IYY,
     C_IZZ,
     C_OUTER,
+    C_ROLL_TRIM,
     C_U2_MAX,
     C_U3_MAX,
     C_U4_MAX,
@@ -63,6 +64,7 @@ def ibsm_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarra
         ax = _ibsm(0, ref[0] - meas[0], ref[3] - meas[3], ref[6], g, cstate, dt, xp, w)
         ay = _ibsm(1, ref[1] - meas[1], ref[4] - meas[4], ref[7], g, cstate, dt, xp, w)
         roll_d, pitch_d = tilt_from_accel(ax, ay, yaw, u1, False, cs)
+        roll_d += cs[C_ROLL_TRIM]
     else:
         roll_d, pitch_d = ref[R_ROLL], ref[R_PITCH]
     cstate[6] = roll_d

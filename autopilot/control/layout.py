@@ -47,4 +47,5 @@ C_IXX = 11
 C_IYY = 12
 C_IZZ = 13
 C_G = 14
-C_SIZE = 15
+C_ROLL_TRIM = 15  # rad, added to the commanded roll (AHRS_TRIM_X-like airframe trim)
+C_SIZE = 16

@@ -22,6 +22,7 @@ from autopilot.control.layout import (
     C_IYY,
     C_IZZ,
     C_OUTER,
+    C_ROLL_TRIM,
     C_U2_MAX,
     C_U3_MAX,
     C_U4_MAX,
@@ -59,6 +60,7 @@ def pid_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarray
         ax = _pid(0, ref[0] - meas[0], ref[3] - meas[3], g, cstate, dt, imp) + ff * ref[6]
         ay = _pid(1, ref[1] - meas[1], ref[4] - meas[4], g, cstate, dt, imp) + ff * ref[7]
         roll_d, pitch_d = tilt_from_accel(ax, ay, yaw, u1, True, cs)
+        roll_d += cs[C_ROLL_TRIM]
     else:
         roll_d, pitch_d = ref[R_ROLL], ref[R_PITCH]
     cstate[6] = roll_d

@@ -13,8 +13,9 @@ Encoding (``mission_to_mav_items``):
   speed, param2 m/s, param3 = -1 throttle unchanged); these three in MAV_FRAME_MISSION.
 - The mission's cruise speed goes first as a DO_CHANGE_SPEED (after home, if any).
 - lissajous has no single MAVLink item: it is an error unless ``lissajous='sample'``,
-  which sends the curve as waypoints ``sample_spacing_m`` apart along the path (first
-  point included, last point = end of the curve), flown at the curve's mean speed (a
+  which sends the curve as waypoints at equal path-length steps of at most
+  ``sample_spacing_m`` (default 0.5 m; first point = start of the curve, reached at
+  cruise speed, last point = its end), flown at the curve's mean speed (a
   DO_CHANGE_SPEED before the samples and one restoring the cruise speed after).
 
 Decoding (``mav_items_to_mission``) accepts frames GLOBAL (0) and GLOBAL_INT (5) with
@@ -181,31 +182,33 @@ def lissajous_point(item: Lissajous, t_s: float) -> tuple[float, float]:
 
 
 def sample_lissajous(item: Lissajous, spacing_m: float) -> list[tuple[float, float]]:
-    """Points of the curve about ``spacing_m`` apart along its path, start and end included."""
+    """Points of the curve at equal path-length steps of at most ``spacing_m``.
+
+    The first point is the curve's start (t = 0), the last its end (t = duration_s);
+    there are ``ceil(path_length / spacing_m)`` steps between them.
+    """
     if not (spacing_m > 0.0 and math.isfinite(spacing_m)):
         raise ValueError(f"sample spacing must be > 0 m, got {spacing_m}")
-    fine = 50 * max(1, math.ceil(path_length(item) / spacing_m))
-    times = [item.duration_s * k / fine for k in range(fine + 1)]
-    pts = [lissajous_point(item, t) for t in times]
-    out = [pts[0]]
-    travelled = 0.0
-    for a, b in zip(pts, pts[1:], strict=False):
-        travelled += math.dist(a, b)
-        if travelled >= spacing_m * (1.0 - 1e-9):
-            out.append(b)
-            travelled = 0.0
-    if out[-1] != pts[-1]:
-        if math.dist(out[-1], pts[-1]) < 0.5 * spacing_m and len(out) > 1:
-            out[-1] = pts[-1]
-        else:
-            out.append(pts[-1])
-    return out
+    t, s = _arc_table(item)
+    steps = max(1, math.ceil(s[-1] / spacing_m))
+    targets = np.linspace(0.0, s[-1], steps + 1)
+    times = np.interp(targets, s, t)
+    times[0], times[-1] = 0.0, item.duration_s
+    return [lissajous_point(item, float(tk)) for tk in times]
 
 
-def path_length(item: Lissajous, steps: int = 4000) -> float:
+def _arc_table(item: Lissajous, steps: int = 20000) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and path length travelled by then (m) on a fine grid."""
+    t = np.linspace(0.0, item.duration_s, steps + 1)
+    x = item.x0_m + item.ax_m * np.cos(item.wx_rad_s * t + item.px_rad)
+    y = item.y0_m + item.ay_m * np.sin(item.wy_rad_s * t + item.py_rad)
+    s = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))))
+    return t, s
+
+
+def path_length(item: Lissajous) -> float:
     """Length (m) of the curve's horizontal path over its duration."""
-    pts = [lissajous_point(item, item.duration_s * k / steps) for k in range(steps + 1)]
-    return sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))
+    return float(_arc_table(item)[1][-1])
 
 
 def mission_to_mav_items(

@@ -1,0 +1,68 @@
+"""Command-line options shared by the vehicle, `fly`, `tune` and `step-response`."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from autopilot.control.gains import GainsFileError, load_gains_file
+from autopilot.flight import Flight
+from sim.environment import wind_from_speed
+from sim.params import SimParams, load_sim_params
+
+
+class OptionError(ValueError):
+    """A bad command-line value; the CLI prints it and exits 2."""
+
+
+def add_sim_options(parser: argparse.ArgumentParser) -> None:
+    """--controller, --plant, --gains, --sim-params, --wind-m-s, --wind-dir-deg, --seed."""
+    parser.add_argument("--controller", default="pid", help="pid or ibsm (default pid)")
+    parser.add_argument("--plant", default="paper", help="paper or full (default paper)")
+    parser.add_argument("--gains", metavar="FILE", help="gains YAML (pid:/ibsm: sections)")
+    parser.add_argument("--sim-params", metavar="FILE", help="vehicle/environment YAML")
+    parser.add_argument("--wind-m-s", type=float, default=0.0,
+                        help="mean wind speed, m/s, with gusts of 30%% of it")
+    parser.add_argument("--wind-dir-deg", type=float, default=0.0,
+                        help="direction the wind blows from, deg (0 = north)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (gusts)")
+
+
+def sim_params_from_args(args: argparse.Namespace) -> SimParams:
+    """SimParams from --sim-params and --wind-m-s."""
+    params = SimParams()
+    if getattr(args, "sim_params", None):
+        try:
+            params = load_sim_params(args.sim_params)
+        except (OSError, ValueError) as exc:
+            raise OptionError(str(exc)) from None
+    wind = getattr(args, "wind_m_s", 0.0) or 0.0
+    if not math.isfinite(wind) or wind < 0:
+        raise OptionError(f"--wind-m-s must be a finite speed >= 0, got {wind}")
+    if wind > 0:
+        env = wind_from_speed(wind, getattr(args, "wind_dir_deg", 0.0))
+        env = replace(env, drag_n_per_m_s=params.environment.drag_n_per_m_s,
+                      mass_scale=params.environment.mass_scale,
+                      inertia_scale=params.environment.inertia_scale)
+        params = replace(params, environment=env)
+    return params
+
+
+def flight_from_args(args: argparse.Namespace) -> Flight:
+    """A Flight built from the shared options; OptionError for bad values."""
+    if args.controller not in ("pid", "ibsm"):
+        raise OptionError(f"unknown controller '{args.controller}' (choose pid or ibsm)")
+    if args.plant not in ("paper", "full"):
+        raise OptionError(f"unknown plant '{args.plant}' (choose paper or full)")
+    gains = {}
+    if getattr(args, "gains", None):
+        try:
+            gains = load_gains_file(args.gains)
+        except GainsFileError as exc:
+            raise OptionError(str(exc)) from None
+    return Flight(plant=args.plant, controller=args.controller,
+                  params=sim_params_from_args(args), gains=gains,
+                  rng=np.random.default_rng(getattr(args, "seed", 0)))

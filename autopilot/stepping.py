@@ -1,0 +1,98 @@
+"""Advance a reference source and a Flight together, one numba chunk at a time.
+
+This is the stepping pattern shared by the offline flyer (``autopilot.fly``) and the
+real-time vehicle (``autopilot.vehicle``): pick a span (the rest of a motion segment, or
+a short slice while waiting to arrive or land), sample the reference on the exact
+control grid ``t = k * dt``, fly it (stopping early on touchdown during a landing phase),
+then let the source see where the vehicle got to.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from autopilot.closed_loop import REASON_DIVERGED, REASON_LANDED, STOP_LANDED, STOP_NONE
+from autopilot.flight import ChunkResult, Flight
+from autopilot.navigator import NavEvent, Navigator
+
+SLICE_S = 0.1
+"""Span (s) flown while waiting on a condition (arrival, touchdown, open segments)."""
+MAX_CHUNK_S = 20.0
+"""Longest span (s) flown in one numba call."""
+LAND_REST_S = 0.3
+"""Time (s) resting on the ground with low thrust that counts as landed."""
+LAND_THRUST_FRACTION = 0.75
+"""Thrust below this fraction of m*g counts as low for landing detection."""
+
+
+class ReferenceSource(Protocol):
+    """What a flight can follow: a Navigator, or the vehicle's guided/hold targets."""
+
+    def reference(self, t_s: np.ndarray) -> np.ndarray:
+        """Reference rows (len(t_s), 13) at absolute times ``t_s``."""
+
+    def segment_end_s(self) -> float:
+        """Absolute time the present motion ends (inf for open-ended ones)."""
+
+    def update(self, t_s: float, pos_ned: np.ndarray, vel_ned: np.ndarray,
+               landed: bool) -> list[NavEvent]:
+        """See where the vehicle is at ``t_s``; return what happened."""
+
+
+@dataclass
+class Chunk:
+    """One advance: times and references flown, the flight's result, the source's events."""
+
+    t_s: np.ndarray
+    ref: np.ndarray
+    result: ChunkResult
+    events: list[NavEvent] = field(default_factory=list)
+    landed: bool = False
+
+
+def is_landing(source: ReferenceSource) -> bool:
+    """True while ``source`` is a Navigator in a phase that ends on touchdown."""
+    if not isinstance(source, Navigator):
+        return False
+    phases = source._phases  # the navigator keeps its phases private; read here only
+    return bool(phases) and phases[0].until == "landed"
+
+
+def control_index(flight: Flight) -> int:
+    """The flight's time as a whole number of control periods."""
+    return int(round(flight.t_s / flight.dt_s))
+
+
+def advance_chunk(source: ReferenceSource, flight: Flight, t_limit_s: float, *,
+                  log: bool = True, max_chunk_s: float = MAX_CHUNK_S) -> Chunk:
+    """Fly one chunk of ``source`` from the flight's time, ending at ``t_limit_s`` at most.
+
+    At least one control period is flown.  The flight's clock is kept exact: after the
+    call ``flight.t_s == k * dt`` for the whole number of periods ``k`` flown so far.
+    """
+    dt = flight.dt_s
+    k0 = control_index(flight)
+    t0 = k0 * dt
+    remaining = source.segment_end_s() - t0
+    if math.isfinite(remaining) and remaining > SLICE_S:
+        span = min(remaining, max_chunk_s)
+    else:
+        span = min(SLICE_S, max_chunk_s)
+    span = min(span, t_limit_s - t0)
+    n = max(1, int(round(span / dt)))
+    t = (k0 + np.arange(1, n + 1)) * dt
+    ref = source.reference(t)
+    landing = is_landing(source)
+    res = flight.advance(ref, log=log, stop_rule=STOP_LANDED if landing else STOP_NONE,
+                         stop_arg=(LAND_REST_S, LAND_THRUST_FRACTION))
+    flight.t_s = (k0 + res.steps) * dt
+    landed = res.reason == REASON_LANDED
+    events: list[NavEvent] = []
+    if res.reason != REASON_DIVERGED:  # a diverged state tells the source nothing
+        events = source.update(flight.t_s, flight.pos_ned, flight.vel_ned, landed)
+    return Chunk(t_s=t[:res.steps], ref=ref[:res.steps], result=res, events=events,
+                 landed=landed)

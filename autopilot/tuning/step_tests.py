@@ -1,0 +1,195 @@
+"""The two tuning stages' step experiments as data, and the PSO batch cost over them.
+
+Stage ``inner`` (tuned first): outer loop off, the vehicle starts hovering at
+``hover_alt_m`` (paper plant: state zero but z; full plant: ``hover_trim``) and gets
+simultaneous steps in altitude, commanded roll, commanded pitch and yaw, held for
+``duration_s`` at the control rate.  ITAE weights 1 on z, roll, pitch, yaw.
+Stage ``outer``: outer loop on, same start, steps of ``xy_step_m`` in north and east,
+altitude and yaw held.  ITAE weights 1 on x and y; the inner gains stay fixed.
+
+Both stages score with ``closed_loop.batch_itae`` (eq. 40, trapezoid on the control grid),
+the same closed-loop step the flight code runs.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from autopilot.closed_loop import batch_itae, itae_run
+from autopilot.control.gains import TERMS, ControlSettings, Gains, pack_control_settings
+from autopilot.control.layout import CHANNELS, CTRL_NAMES, R_PITCH, R_ROLL, R_YAW, REF_SIZE
+from sim.layout import PLANT_FULL, PLANT_NAMES, STATE_SIZE
+from sim.params import SimParams, pack_nominal_params, pack_plant_params
+from sim.tricopter import hover_trim
+
+STAGES = ("inner", "outer")
+STAGE_CHANNELS = {"inner": ("z", "roll", "pitch", "yaw"), "outer": ("x", "y")}
+
+
+@dataclass(frozen=True)
+class StepSettings:
+    """Step sizes and length of the tuning experiments (SI units).
+
+    Defaults: hover at 5 m; inner stage +1 m altitude, 0.1 rad roll and pitch, 0.2 rad
+    yaw; outer stage 1 m north and 1 m east; 10 s (Table 1's simulation time); a run
+    that diverges or produces a non-finite command costs ``penalty``.
+    """
+
+    hover_alt_m: float = 5.0
+    alt_step_m: float = 1.0
+    roll_step_rad: float = 0.1
+    pitch_step_rad: float = 0.1
+    yaw_step_rad: float = 0.2
+    x_step_m: float = 1.0
+    y_step_m: float = 1.0
+    duration_s: float = 10.0
+    penalty: float = 1.0e6
+
+    def __post_init__(self) -> None:
+        for name in ("hover_alt_m", "duration_s", "penalty"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+        for name in ("alt_step_m", "roll_step_rad", "pitch_step_rad", "yaw_step_rad",
+                     "x_step_m", "y_step_m"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite")
+
+
+@dataclass(frozen=True)
+class StepExperiment:
+    """Everything one stage's kernel call needs; picklable (plain ints, floats, arrays)."""
+
+    stage: str
+    controller: str
+    plant: str
+    plant_kind: int
+    ctrl_kind: int
+    x0: np.ndarray
+    pp: np.ndarray
+    cs: np.ndarray
+    ref: np.ndarray
+    dt_s: float
+    substeps: int
+    weights: np.ndarray
+    penalty: float
+
+    @property
+    def periods(self) -> int:
+        """Control periods flown per gain vector."""
+        return int(self.ref.shape[0])
+
+    @property
+    def t_s(self) -> np.ndarray:
+        """Time of each logged sample after the start (s): dt, 2 dt, ..., n dt."""
+        return self.dt_s * np.arange(1, self.periods + 1)
+
+
+def start_state(plant: str, params: SimParams, alt_m: float) -> np.ndarray:
+    """Hover at ``alt_m`` above the origin, level, yaw 0 (full plant: its hover trim)."""
+    kind = PLANT_NAMES[plant]
+    x = np.zeros(STATE_SIZE[kind])
+    if kind == PLANT_FULL:
+        x, _ = hover_trim(pack_nominal_params(params), 0.0)
+    x[2] = -alt_m
+    return x
+
+
+def step_reference(stage: str, steps: StepSettings, n: int) -> np.ndarray:
+    """(n, REF_SIZE) held reference rows of ``stage``: position NED, yaw, roll/pitch cmd."""
+    ref = np.zeros((n, REF_SIZE))
+    if stage == "inner":
+        ref[:, 2] = -(steps.hover_alt_m + steps.alt_step_m)
+        ref[:, R_ROLL] = steps.roll_step_rad
+        ref[:, R_PITCH] = steps.pitch_step_rad
+        ref[:, R_YAW] = steps.yaw_step_rad
+    else:
+        ref[:, 0] = steps.x_step_m
+        ref[:, 1] = steps.y_step_m
+        ref[:, 2] = -steps.hover_alt_m
+    return ref
+
+
+def make_experiment(stage: str, controller: str, plant: str = "paper",
+                    params: SimParams | None = None, steps: StepSettings | None = None,
+                    control: ControlSettings | None = None) -> StepExperiment:
+    """Build one stage's step experiment; ``control.outer_loop`` is set by the stage."""
+    if stage not in STAGES:
+        raise ValueError(f"unknown stage '{stage}' (inner or outer)")
+    if controller not in CTRL_NAMES:
+        raise ValueError(f"unknown controller '{controller}' (pid or ibsm)")
+    if plant not in PLANT_NAMES:
+        raise ValueError(f"unknown plant '{plant}' (paper or full)")
+    params = params or SimParams()
+    steps = steps or StepSettings()
+    control = replace(control or ControlSettings(), outer_loop=stage == "outer")
+    n = max(1, int(round(steps.duration_s / params.control_dt_s)))
+    weights = np.array([1.0 if ch in STAGE_CHANNELS[stage] else 0.0 for ch in CHANNELS])
+    return StepExperiment(
+        stage=stage, controller=controller, plant=plant, plant_kind=PLANT_NAMES[plant],
+        ctrl_kind=CTRL_NAMES[controller], x0=start_state(plant, params, steps.hover_alt_m),
+        pp=pack_plant_params(params), cs=pack_control_settings(params, control),
+        ref=step_reference(stage, steps, n), dt_s=params.control_dt_s,
+        substeps=params.substeps, weights=weights, penalty=steps.penalty)
+
+
+def stage_indices(controller: str, stage: str) -> np.ndarray:
+    """Positions in the flat 24-vector (``Gains.as_array``) of the stage's searched gains."""
+    n = len(TERMS[controller])
+    return np.array([CHANNELS.index(ch) * n + t for ch in STAGE_CHANNELS[stage]
+                     for t in range(n)], dtype=np.int64)
+
+
+def expand(sub: np.ndarray, base: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Full (k, 24) gain vectors: ``base`` with columns ``index`` replaced by ``sub``."""
+    sub = np.atleast_2d(np.asarray(sub, dtype=float))
+    full = np.tile(np.asarray(base, dtype=float), (sub.shape[0], 1))
+    full[:, index] = sub
+    return full
+
+
+def experiment_costs(exp: StepExperiment, gains: np.ndarray) -> np.ndarray:
+    """Weighted eq. 40 cost of each full (k, 24) gain vector on ``exp``."""
+    g = np.ascontiguousarray(np.atleast_2d(gains), dtype=float)
+    return batch_itae(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, g, exp.cs, exp.ref,
+                      exp.dt_s, exp.substeps, exp.weights, exp.penalty)
+
+
+def experiment_per_channel(exp: StepExperiment, gains: Gains) -> tuple[float, np.ndarray]:
+    """(weighted cost, unweighted per-channel ITAE (6,)) of one gain set on ``exp``."""
+    per = np.zeros(6)
+    cost = itae_run(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, gains.as_array(), exp.cs,
+                    exp.ref, exp.dt_s, exp.substeps, exp.weights, exp.penalty, per)
+    return float(cost), per
+
+
+def _sub_cost(sub: np.ndarray, exp: StepExperiment, base: np.ndarray, index: np.ndarray,
+              threads: int | None) -> np.ndarray:
+    """Top-level chunk cost (picklable through functools.partial)."""
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    return experiment_costs(exp, expand(sub, base, index))
+
+
+def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper",
+                  params: SimParams | None = None, steps: StepSettings | None = None,
+                  control: ControlSettings | None = None, threads: int | None = None
+                  ) -> Callable[[np.ndarray], np.ndarray]:
+    """Batch cost for PSO: (k, d) searched sub-vectors -> (k,) costs.
+
+    ``d`` is the stage's channels times the controller's terms (inner: 4 channels, outer:
+    2), in ``stage_indices`` order; the other gains stay as in ``base``.  The result is a
+    ``functools.partial`` of a top-level function, so it pickles for ``--workers``.
+    ``threads`` caps numba's threads in the process that evaluates it (workers).
+    """
+    if base.controller != controller:
+        raise ValueError(f"base gains are {base.controller}, not {controller}")
+    exp = make_experiment(stage, controller, plant, params, steps, control)
+    return functools.partial(_sub_cost, exp=exp, base=base.as_array(),
+                             index=stage_indices(controller, stage), threads=threads)

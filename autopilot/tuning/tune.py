@@ -1,0 +1,260 @@
+"""Two-stage PSO tuning of one controller against the step-test ITAE (DESIGN.md section 4).
+
+Stage ``inner`` searches the altitude and attitude gains (PID 12, IBSM 16 dimensions),
+then stage ``outer`` searches x and y (PID 6, IBSM 8) with the stage-1 gains fixed.  The
+starting gains (hand gains by default) are seeded as one particle, so a stage never ends
+worse than it started.  Every gain is searched in log10 space inside absolute bounds
+(``SEARCH_BOUNDS``), chosen per controller, channel and term:
+
+- roughly a decade either side of the hand gains (pole placement), wider downwards;
+- upper limits on the attitude damping terms (PID kd, IBSM c and k2) keep the attitude
+  loops' bandwidth (about kd, or c + k2, rad/s) well below the full plant's motor lag
+  (30 ms) and tail-servo lag, so paper-plant gains stay flyable on the full plant;
+- integral terms (PID ki, IBSM lambda) reach low values so PSO can switch them nearly off.
+
+``--bound CH.TERM=LO:HI`` replaces one entry.  The ``tuning:`` header written with the
+gains records controller, plant, per-stage costs before/after, iterations, stop reason,
+seed, settings, date and throughput.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from autopilot.control.gains import TERMS, ControlSettings, Gains, default_gains
+from autopilot.control.layout import CHANNELS
+from autopilot.tuning.executor import make_batch_cost, worker_pool
+from autopilot.tuning.pso import Bounds, PsoProgress, PsoSettings, minimise
+from autopilot.tuning.step_tests import (
+    STAGE_CHANNELS,
+    STAGES,
+    StepSettings,
+    stage_cost_fn,
+    stage_indices,
+)
+from sim.params import SimParams
+
+# (lower, upper) per controller, channel group and term; real units (PID: kp 1/s^2,
+# ki 1/s^3, kd 1/s; IBSM: lambda, c, k1, k2 as in eq. 25's S and a_cmd).
+_XY = ("x", "y")
+_RP = ("roll", "pitch")
+SEARCH_BOUNDS: dict[str, dict[tuple[str, ...], dict[str, tuple[float, float]]]] = {
+    "pid": {
+        _XY: {"kp": (0.2, 20.0), "ki": (0.01, 5.0), "kd": (0.2, 15.0)},
+        ("z",): {"kp": (0.5, 100.0), "ki": (0.05, 50.0), "kd": (0.5, 30.0)},
+        _RP: {"kp": (5.0, 1000.0), "ki": (0.1, 100.0), "kd": (1.0, 40.0)},
+        ("yaw",): {"kp": (2.0, 400.0), "ki": (0.05, 50.0), "kd": (1.0, 30.0)},
+    },
+    "ibsm": {
+        _XY: {"lambda": (0.05, 20.0), "c": (0.3, 15.0), "k1": (0.01, 5.0), "k2": (0.1, 10.0)},
+        ("z",): {"lambda": (0.1, 90.0), "c": (0.5, 30.0), "k1": (0.02, 10.0),
+                 "k2": (0.3, 20.0)},
+        _RP: {"lambda": (0.5, 400.0), "c": (1.0, 30.0), "k1": (0.05, 20.0),
+              "k2": (0.5, 20.0)},
+        ("yaw",): {"lambda": (0.5, 250.0), "c": (1.0, 30.0), "k1": (0.05, 20.0),
+                   "k2": (0.5, 20.0)},
+    },
+}
+
+
+def default_bounds(controller: str, channel: str, term: str) -> tuple[float, float]:
+    """The documented search range of one gain."""
+    for group, terms in SEARCH_BOUNDS[controller].items():
+        if channel in group:
+            return terms[term]
+    raise KeyError(f"{controller}.{channel}.{term}")
+
+
+def stage_bounds(controller: str, stage: str,
+                 overrides: Mapping[str, tuple[float, float]] | None = None) -> Bounds:
+    """Log-scaled ``Bounds`` of a stage's searched gains (``stage_indices`` order).
+
+    ``overrides`` maps "channel.term" to (lower, upper); ValueError if one is unknown,
+    not positive or not increasing.
+    """
+    overrides = dict(overrides or {})
+    check_overrides(controller, overrides)
+    lo, hi = [], []
+    for ch in STAGE_CHANNELS[stage]:
+        for t in TERMS[controller]:
+            a, b = overrides.get(f"{ch}.{t}", default_bounds(controller, ch, t))
+            lo.append(a)
+            hi.append(b)
+    n = len(lo)
+    return Bounds(np.array(lo), np.array(hi), np.ones(n, dtype=bool))
+
+
+def check_overrides(controller: str, overrides: Mapping[str, tuple[float, float]]) -> None:
+    """ValueError naming the first bad "channel.term" = (lower, upper) entry."""
+    for key, (a, b) in overrides.items():
+        ch, _, t = key.partition(".")
+        if ch not in CHANNELS or t not in TERMS[controller]:
+            raise ValueError(f"unknown gain '{key}' for {controller} (channel.term with "
+                             f"channel in {', '.join(CHANNELS)} and term in "
+                             f"{', '.join(TERMS[controller])})")
+        if not (np.isfinite(a) and np.isfinite(b) and a > 0):
+            raise ValueError(f"bounds of {key} must be finite and > 0 (log-scaled search)")
+        if not a < b:
+            raise ValueError(f"bounds of {key} are inverted or empty: {a} >= {b}")
+
+
+@dataclass(frozen=True)
+class TuneSettings:
+    """What to tune and how; PSO defaults are Table 1 (swarm 30, 1000 iterations)."""
+
+    controller: str
+    plant: str = "paper"
+    stages: tuple[str, ...] = STAGES
+    pso: PsoSettings = field(default_factory=PsoSettings)
+    seed: int = 0
+    workers: int = 1
+    steps: StepSettings = field(default_factory=StepSettings)
+    control: ControlSettings = field(default_factory=ControlSettings)
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.controller not in TERMS:
+            raise ValueError(f"unknown controller '{self.controller}' (pid or ibsm)")
+        if self.plant not in ("paper", "full"):
+            raise ValueError(f"unknown plant '{self.plant}' (paper or full)")
+        if not self.stages or any(s not in STAGES for s in self.stages):
+            raise ValueError(f"stages must be a non-empty subset of {STAGES}, "
+                             f"got {self.stages!r}")
+        if int(self.workers) != self.workers or self.workers < 1:
+            raise ValueError(f"workers must be an integer >= 1, got {self.workers!r}")
+        check_overrides(self.controller, self.bounds)
+
+
+@dataclass(frozen=True)
+class StageResult:
+    """One stage's outcome; costs are the weighted eq. 40 sums of that stage."""
+
+    stage: str
+    cost_before: float
+    cost_after: float
+    iterations: int
+    evaluations: int
+    stop_reason: str
+    wall_s: float
+    particle_steps_per_s: float
+    history: np.ndarray = field(repr=False)
+
+    def header(self) -> dict[str, Any]:
+        """Plain-typed summary for the gains file and --json."""
+        return {"cost_before": _num(self.cost_before), "cost_after": _num(self.cost_after),
+                "iterations": self.iterations, "evaluations": self.evaluations,
+                "stop_reason": self.stop_reason, "wall_s": round(self.wall_s, 2),
+                "particle_steps_per_s": round(self.particle_steps_per_s)}
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """Tuned gains (with their ``tuning`` header) and each stage's result."""
+
+    gains: Gains
+    stages: tuple[StageResult, ...]
+
+    @property
+    def particle_steps_per_s(self) -> float:
+        """Closed-loop control periods flown per wall second over all stages."""
+        wall = sum(s.wall_s for s in self.stages)
+        steps = sum(s.particle_steps_per_s * s.wall_s for s in self.stages)
+        return steps / wall if wall > 0 else 0.0
+
+
+ProgressFn = Callable[[str, PsoProgress, float], None]
+
+
+def _num(v: float) -> float:
+    return float(f"{float(v):.6g}")
+
+
+def tune(settings: TuneSettings, params: SimParams | None = None,
+         initial: Gains | None = None, progress: ProgressFn | None = None,
+         date: str | None = None) -> TuneResult:
+    """Run the requested stages in order (inner before outer); returns tuned gains.
+
+    ``initial`` defaults to the shipped gains; ``progress(stage, pso_progress,
+    particle_steps_per_s)`` is called after each iteration.  The PSO of stage k draws from
+    ``numpy.random.default_rng([seed, k])``, so a seed fixes the whole run.
+    """
+    params = params or SimParams()
+    current = initial or default_gains(settings.controller)
+    if current.controller != settings.controller:
+        raise ValueError(f"initial gains are {current.controller}, not {settings.controller}")
+    order = [s for s in STAGES if s in settings.stages]
+    results: list[StageResult] = []
+    threads = 1 if settings.workers > 1 else None
+    with worker_pool(settings.workers) as pool:
+        for stage in order:
+            res, current = _tune_stage(stage, settings, params, current, pool, threads,
+                                       progress)
+            results.append(res)
+    header = tuning_header(settings, params, results, date)
+    gains = Gains(current.controller, current.values, header)
+    return TuneResult(gains, tuple(results))
+
+
+def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: Gains,
+                pool: Any, threads: int | None, progress: ProgressFn | None
+                ) -> tuple[StageResult, Gains]:
+    ctrl = settings.controller
+    cost_fn = stage_cost_fn(stage, ctrl, current, settings.plant, params, settings.steps,
+                            settings.control, threads)
+    exp = cost_fn.keywords["exp"]
+    index = stage_indices(ctrl, stage)
+    bounds = stage_bounds(ctrl, stage, settings.bounds)
+    start = current.as_array()[index]
+    cost_before = float(cost_fn(start[None, :])[0])
+    seed = np.clip(start, bounds.lower, bounds.upper)
+    batch = make_batch_cost(cost_fn, pool, settings.workers)
+    rng = np.random.default_rng([settings.seed, STAGES.index(stage)])
+    t0 = time.perf_counter()
+
+    def report(p: PsoProgress) -> None:
+        if progress is not None:
+            el = time.perf_counter() - t0
+            progress(stage, p, p.evaluations * exp.periods / el if el > 0 else 0.0)
+
+    out = minimise(batch, bounds, settings.pso, rng, report, seed)
+    wall = time.perf_counter() - t0
+    rate = out.evaluations * exp.periods / wall if wall > 0 else 0.0
+    best = current
+    after = cost_before
+    if out.best_cost < cost_before:
+        vec = current.as_array()
+        vec[index] = out.best_position
+        best = Gains.from_vector(ctrl, vec)
+        after = float(out.best_cost)
+    res = StageResult(stage, cost_before, after, out.iterations_run, out.evaluations,
+                      out.stopped_reason, wall, rate, out.history_best_cost)
+    return res, best
+
+
+def tuning_header(settings: TuneSettings, params: SimParams, results: list[StageResult],
+                  date: str | None = None) -> dict[str, Any]:
+    """The ``tuning:`` header of a tuned gains section (plain YAML types only)."""
+    pso = asdict(settings.pso)
+    pso.pop("nonfinite_cost", None)
+    wall = sum(r.wall_s for r in results)
+    steps = sum(r.particle_steps_per_s * r.wall_s for r in results)
+    return {
+        "method": "pso",
+        "controller": settings.controller,
+        "plant": settings.plant,
+        "date": date or _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "seed": int(settings.seed),
+        "workers": int(settings.workers),
+        "stages": {r.stage: r.header() for r in results},
+        "particle_steps_per_s": round(steps / wall) if wall > 0 else 0,
+        "pso": {k: (v if not isinstance(v, float) else _num(v)) for k, v in pso.items()},
+        "steps": {k: _num(v) for k, v in asdict(settings.steps).items()},
+        "control_dt_s": _num(params.control_dt_s),
+        "bounds_overrides": {k: [_num(a), _num(b)] for k, (a, b) in settings.bounds.items()},
+    }

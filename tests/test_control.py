@@ -1,0 +1,79 @@
+"""Control laws in closed loop: hover is held, steps settle, bad output is contained."""
+
+import math
+
+import numpy as np
+import pytest
+
+from autopilot.control.common import sat, tilt_from_accel
+from autopilot.control.gains import ControlSettings, pack_control_settings
+from autopilot.control.layout import REF_SIZE
+from autopilot.flight import Flight
+from sim.params import SimParams
+
+
+def _hold(flight: Flight, north: float, east: float, alt: float, yaw: float, seconds: float
+          ) -> np.ndarray:
+    n = int(round(seconds / flight.dt_s))
+    ref = np.zeros((n, REF_SIZE))
+    ref[:, 0], ref[:, 1], ref[:, 2], ref[:, 9] = north, east, -alt, yaw
+    return flight.advance(ref).log
+
+
+@pytest.mark.parametrize("plant", ["paper", "full"])
+@pytest.mark.parametrize("controller", ["pid", "ibsm"])
+def test_holds_hover(plant, controller):
+    f = Flight(plant=plant, controller=controller)
+    f.place(0.0, 0.0, 5.0, 0.0)
+    log = _hold(f, 0.0, 0.0, 5.0, 0.0, 10.0)
+    drift = np.linalg.norm(log[:, 0:3] - np.array([0.0, 0.0, -5.0]), axis=1)
+    assert drift.max() < 0.10
+
+
+@pytest.mark.parametrize("plant", ["paper", "full"])
+@pytest.mark.parametrize("controller", ["pid", "ibsm"])
+def test_settles_a_step(plant, controller):
+    """A 1 m step in north and altitude and 0.3 rad in yaw settles within 10 s to 5 cm."""
+    f = Flight(plant=plant, controller=controller)
+    f.place(0.0, 0.0, 5.0, 0.0)
+    log = _hold(f, 1.0, 0.0, 6.0, 0.3, 15.0)
+    tail = log[int(10.0 / f.dt_s):]
+    assert np.abs(tail[:, 0] - 1.0).max() < 0.05
+    assert np.abs(tail[:, 2] + 6.0).max() < 0.05
+    assert np.abs(tail[:, 8] - 0.3).max() < 0.02
+    overshoot = log[:, 0].max() - 1.0
+    assert overshoot < 0.5
+
+
+def test_sat_is_eq29_corrected():
+    assert sat(3.0) == 1.0 and sat(-2.0) == -1.0 and sat(0.25) == 0.25
+
+
+def test_tilt_command_rotates_with_heading():
+    """A northward acceleration demand at heading 90 deg becomes a roll, not a pitch."""
+    cs = pack_control_settings(SimParams(), ControlSettings())
+    u1 = 0.814 * 9.8
+    r0, p0 = tilt_from_accel(1.0, 0.0, 0.0, u1, True, cs)
+    r90, p90 = tilt_from_accel(1.0, 0.0, math.pi / 2, u1, True, cs)
+    assert r0 == pytest.approx(0.0, abs=1e-12) and p0 < 0
+    assert p90 == pytest.approx(0.0, abs=1e-12)
+    assert r90 == pytest.approx(p0, rel=1e-9)  # facing east, north is to the left
+
+
+def test_tilt_is_limited():
+    cs = pack_control_settings(SimParams(), ControlSettings())
+    r, p = tilt_from_accel(50.0, -50.0, 0.0, 8.0, False, cs)
+    assert abs(r) <= math.radians(30.0) + 1e-12 and abs(p) <= math.radians(30.0) + 1e-12
+
+
+def test_non_finite_gains_do_not_crash_and_are_reported():
+    f = Flight(plant="paper", controller="pid")
+    f.place(0.0, 0.0, 5.0, 0.0)
+    g = f.gains["pid"].replace("x", "kp", math.nan)
+    f.set_gains(g)
+    n = 100
+    ref = np.zeros((n, REF_SIZE))
+    ref[:, 0], ref[:, 2] = 1.0, -5.0
+    res = f.advance(ref)
+    assert res.nonfinite_control == n
+    assert np.all(np.isfinite(f.x))

@@ -1,0 +1,137 @@
+"""Plant physics: equilibria, free fall, paper-vs-full agreement, mixer round trip."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sim.environment import ground_contact, wind_series
+from sim.integrate import make_workspace, rk4_step
+from sim.layout import PLANT_FULL, PLANT_PAPER
+from sim.paper_model import paper_derivative
+from sim.params import Environment, Rotors, SimParams, pack_plant_params
+from sim.rigid_body import quat_to_euler
+from sim.tricopter import full_derivative, hover_trim, mix, unmix
+
+
+def _params(**env) -> np.ndarray:
+    return pack_plant_params(replace(SimParams(), environment=Environment(**env)))
+
+
+def test_paper_hover_trim_is_equilibrium():
+    pp = _params()
+    x = np.zeros(12)
+    x[2] = -5.0
+    out = np.zeros(12)
+    u = np.array([0.814 * 9.8, 0.0, 0.0, 0.0])
+    paper_derivative(x, u, np.zeros(3), pp, out)
+    assert np.allclose(out, 0.0, atol=1e-12)
+
+
+def test_full_hover_trim_is_equilibrium_with_tail_trim_near_9_deg():
+    pp = _params()
+    x, cmd = hover_trim(pp)
+    out = np.zeros(17)
+    full_derivative(x, cmd, np.zeros(3), pp, np.zeros(9), out)
+    assert np.allclose(out, 0.0, atol=1e-9)
+    assert np.degrees(cmd[3]) == pytest.approx(9.0, abs=0.2)
+    thrusts = 5.5e-6 * cmd[:3] ** 2
+    assert thrusts == pytest.approx([2.66, 2.66, 2.70], abs=0.06)
+
+
+@pytest.mark.parametrize("kind", [PLANT_PAPER, PLANT_FULL])
+def test_free_fall_accelerates_at_g(kind):
+    pp = _params(drag_n_per_m_s=0.0)
+    n = 12 if kind == PLANT_PAPER else 17
+    x = np.zeros(n)
+    x[2] = -100.0
+    if kind == PLANT_FULL:
+        x[6] = 1.0
+    u = np.zeros(4)
+    ws = make_workspace(n)
+    for _ in range(1000):
+        rk4_step(kind, x, u, np.zeros(3), pp, 0.001, ws)
+    assert x[5] == pytest.approx(9.8, rel=1e-9)
+    assert x[2] == pytest.approx(-100.0 + 0.5 * 9.8, rel=1e-9)
+
+
+def test_ground_holds_vehicle_at_rest():
+    x = np.zeros(12)
+    x[2] = 0.01
+    x[5] = 1.0
+    x[6] = 0.2
+    assert ground_contact(PLANT_PAPER, x)
+    assert x[2] == 0.0 and x[5] == 0.0 and x[6] == 0.0
+
+
+def _response(kind: int, pp: np.ndarray, du: np.ndarray, steps: int) -> np.ndarray:
+    """Roll, pitch, yaw and altitude after ``steps`` of 1e-4 s with trim + ``du`` held."""
+    if kind == PLANT_FULL:
+        x, _ = hover_trim(pp)
+        back = np.zeros(4)
+        unmix(x[13:16], x[16], pp, back)
+        u = np.zeros(4)
+        mix(back + du, pp, u)
+    else:
+        x = np.zeros(12)
+        u = np.array([0.814 * 9.8, 0.0, 0.0, 0.0]) + du
+    x[2] = -10.0  # well clear of the ground
+    ws = make_workspace(x.shape[0])
+    for _ in range(steps):
+        rk4_step(kind, x, u, np.zeros(3), pp, 1e-4, ws)
+    euler = quat_to_euler(*x[6:10]) if kind == PLANT_FULL else x[6:9]
+    return np.array([*euler, -x[2] - 10.0])
+
+
+@pytest.mark.parametrize("channel,size", [(0, 0.16), (1, 0.004), (2, -0.004), (3, 0.002)])
+def test_full_plant_agrees_with_paper_plant_at_small_angles(channel, size):
+    """One of U1..U4 stepped on each plant's hover trim for 0.3 s: that channel's response
+    (altitude, roll, pitch or yaw) agrees within 5 %.
+
+    Compared as changes from each plant's own trimmed hover (the full plant hovers
+    rolled about 3 deg against its tail side force).  Motor and servo lags are made
+    negligible, since the paper plant has none.
+    """
+    base = replace(SimParams(), rotors=replace(Rotors(), motor_tau_s=1e-4, servo_tau_s=1e-4,
+                                               servo_rate_rad_s=100.0))
+    pp = pack_plant_params(base)
+    du = np.zeros(4)
+    du[channel] = size
+    out = [3, 0, 1, 2][channel]  # U1 -> altitude, U2 -> roll, U3 -> pitch, U4 -> yaw
+    d_paper = _response(PLANT_PAPER, pp, du, 3000) - _response(PLANT_PAPER, pp, 0 * du, 3000)
+    d_full = _response(PLANT_FULL, pp, du, 3000) - _response(PLANT_FULL, pp, 0 * du, 3000)
+    assert abs(d_paper[out]) > 1e-3
+    assert d_full[out] == pytest.approx(d_paper[out], rel=0.05)
+
+
+@pytest.mark.parametrize("u", [[8.0, 0.0, 0.0, 0.0], [8.0, 0.1, -0.05, 0.02],
+                               [10.0, -0.2, 0.1, -0.05], [6.0, 0.05, 0.2, 0.08]])
+def test_mixer_round_trips(u):
+    pp = _params()
+    act = np.zeros(4)
+    sat = mix(np.array(u), pp, act)
+    back = np.zeros(4)
+    unmix(act[:3], act[3], pp, back)
+    assert sat == 0
+    assert back == pytest.approx(u, abs=1e-9)
+
+
+def test_mixer_saturation_keeps_attitude_over_thrust():
+    pp = _params()
+    act = np.zeros(4)
+    u = np.array([17.5, 0.3, 0.0, 0.0])  # near full thrust with a large roll demand
+    assert mix(u, pp, act) == 1
+    back = np.zeros(4)
+    unmix(act[:3], act[3], pp, back)
+    assert back[1] == pytest.approx(0.3, abs=1e-6)  # roll torque kept
+    assert back[0] < 17.5  # thrust given up
+    assert np.all(act[:3] <= 1050.0 + 1e-9)
+
+
+def test_wind_series_is_seeded_and_has_the_mean():
+    env = Environment(wind_ned_m_s=(-3.0, 0.0, 0.0), gust_std_m_s=0.9, gust_tau_s=2.0)
+    a, _ = wind_series(50000, 0.01, env, np.random.default_rng(1))
+    b, _ = wind_series(50000, 0.01, env, np.random.default_rng(1))
+    assert np.array_equal(a, b)
+    assert a[:, 0].mean() == pytest.approx(-3.0, abs=0.3)
+    assert a[:, 1].std() == pytest.approx(0.9, rel=0.3)
