@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from autopilot.flight import Flight
 from autopilot.fly import fly_mission
 from autopilot.fly_cli import main as fly_main
-from autopilot.flight import Flight
 from autopilot.mission_file import load_mission
 from sim.environment import wind_from_speed
 from sim.params import SimParams
