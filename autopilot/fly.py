@@ -63,15 +63,25 @@ class FlightRecord:
 
     def metrics(self) -> dict[str, float]:
         """rms and max 3-D position error (m) and eq. 40 ITAE over the flight."""
-        e = self.errors()
-        dist = np.linalg.norm(e[:, 0:3], axis=1)
-        if len(dist) == 0:
-            return {"rms_error_m": math.nan, "max_error_m": math.nan, "itae": math.nan}
-        per = itae_per_channel(self.t_s, e)
-        return {"rms_error_m": float(np.sqrt(np.mean(dist ** 2))),
-                "max_error_m": float(dist.max()),
-                "itae": float(per.sum()),
-                "itae_per_channel": [float(v) for v in per]}
+        return tracking_metrics(self.t_s, self.errors())
+
+
+def tracking_metrics(t_s: np.ndarray, errors: np.ndarray) -> dict[str, float]:
+    """rms and max 3-D position error (m) and eq. 40 ITAE from per-channel errors.
+
+    ``t_s`` (n,) s; ``errors`` (n, k) absolute errors whose first three columns are the
+    x, y, z position errors (m); ITAE sums all k channels (``FlightRecord.errors`` gives
+    the paper's six). Shared by ``autopilot fly`` and ``gcs fly``.
+    """
+    e = np.asarray(errors, dtype=float)
+    dist = np.linalg.norm(e[:, 0:3], axis=1)
+    if len(dist) == 0:
+        return {"rms_error_m": math.nan, "max_error_m": math.nan, "itae": math.nan}
+    per = itae_per_channel(t_s, e)
+    return {"rms_error_m": float(np.sqrt(np.mean(dist ** 2))),
+            "max_error_m": float(dist.max()),
+            "itae": float(per.sum()),
+            "itae_per_channel": [float(v) for v in per]}
 
 
 def needs_landing(mission: Mission) -> bool:

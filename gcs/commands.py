@@ -102,8 +102,8 @@ class Commands:
              ) -> tuple[CommandHandle, list[Message]]:
         """Open a command; returns its handle and the COMMAND_LONG to send now."""
         values = tuple(float(v) for v in params)
-        if len(values) > 7 or not all(math.isfinite(v) for v in values):
-            raise ValueError(f"{label}: need up to 7 finite params, got {values}")
+        if len(values) > 7 or any(math.isinf(v) for v in values):
+            raise ValueError(f"{label}: need up to 7 params, none infinite, got {values}")
         old = self._open.pop(command, None)
         if old is not None:
             old.handle.finish(None, f"superseded by {label}")

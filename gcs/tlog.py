@@ -32,7 +32,7 @@ class TlogWriter:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file: BinaryIO | None = open(self.path, "ab")  # noqa: SIM115 - closed in close()
+        self._file: BinaryIO | None = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         self.records = 0
 
     def write(self, packet: bytes, wall_s: float) -> None:

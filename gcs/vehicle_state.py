@@ -28,8 +28,8 @@ MODE_NUMBERS: dict[str, int] = {name: num for num, name in ARDUCOPTER_MODES.item
 
 LANDED_STATES = {0: "UNDEFINED", 1: "ON_GROUND", 2: "IN_AIR", 3: "TAKEOFF", 4: "LANDING"}
 MAV_TYPE_GCS = mavlink2.MAV_TYPE_GCS
-SERVO_CHANNELS = (1, 2, 3, 4)
-"""SERVO_OUTPUT_RAW channels shown as motor 1, motor 2, motor 3 and tail servo."""
+SERVO_CHANNELS = (1, 2, 4, 7)
+"""SERVO_OUTPUT_RAW channels of motors 1-3 and the tail servo (ArduPilot's tri frame)."""
 
 
 def mode_name(custom_mode: int) -> str:
@@ -152,6 +152,11 @@ class VehicleState:
         """True if ``msg`` comes from the tracked vehicle (the first non-GCS heartbeat)."""
         return (msg.get_srcSystem(), msg.get_srcComponent()) == (self.sysid, self.compid)
 
+    @property
+    def mode(self) -> str:
+        """The vehicle's mode name ('-' before the first heartbeat)."""
+        return mode_name(self.custom_mode) if self.custom_mode is not None else "-"
+
     def connected(self, now_s: float) -> bool:
         """A vehicle heartbeat arrived within ``heartbeat_timeout_s``."""
         return (self.last_heartbeat_s is not None
@@ -238,12 +243,13 @@ class VehicleState:
 
     def _rates(self, now_s: float) -> tuple[float, float]:
         q = self._quality
-        q.samples.append((now_s, q.received, q.lost))
+        if not q.samples or now_s - q.samples[-1][0] >= 0.1:
+            q.samples.append((now_s, q.received, q.lost))
         while len(q.samples) > 2 and now_s - q.samples[1][0] >= self.window_s:
             q.samples.popleft()
         t0, r0, l0 = q.samples[0]
-        span = now_s - t0
-        got, lost = q.received - r0, q.lost - l0
+        span = q.samples[-1][0] - t0
+        got, lost = q.samples[-1][1] - r0, q.samples[-1][2] - l0
         rate = got / span if span > 0.2 else 0.0
         loss = 100.0 * lost / (got + lost) if got + lost else 0.0
         return rate, loss

@@ -44,10 +44,8 @@ class LossyRelay:
         self.rng = np.random.default_rng(seed)
         self.loss, self.duplicate, self.max_delay_s = loss, duplicate, max_delay_s
         self.stats = RelayStats()
-        self.a = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.a.bind(("127.0.0.1", a_port))
-        self.b = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.b.bind(("127.0.0.1", b_port))
+        self.a = self._socket(a_port)
+        self.b = self._socket(b_port)
         self.client_addr = client_addr
         self.vehicle_addr: tuple[str, int] | None = None
         self._queue: list[tuple[float, int, socket.socket, bytes, str]] = []
@@ -55,6 +53,13 @@ class LossyRelay:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
+
+    @staticmethod
+    def _socket(port: int) -> socket.socket:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 * 1024 * 1024)
+        sock.bind(("127.0.0.1", port))
+        return sock
 
     @property
     def a_port(self) -> int:

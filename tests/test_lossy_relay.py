@@ -45,7 +45,10 @@ def test_lossy_relay_drops_duplicates_and_reorders_reproducibly():
             vehicle, client = _pair(relay)
             for i in range(300):
                 client.sendto(str(i).encode(), ("127.0.0.1", relay.a_port))
+                if i % 20 == 19:
+                    time.sleep(0.002)  # stay well inside the socket buffers
             got = _collect(vehicle, 0.8)
+            assert relay.stats.to_vehicle == 300
             counts.append((relay.stats.dropped, relay.stats.duplicated))
         nums = [int(g) for g in got]
         assert 0.2 * 300 < relay.stats.dropped < 0.4 * 300

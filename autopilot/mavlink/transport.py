@@ -223,6 +223,10 @@ class UdpLinks:
         host, port = self._socks[index].getsockname()[:2]
         return host, port
 
+    def filenos(self) -> tuple[int, ...]:
+        """File descriptors of every socket, for ``select`` (read-only use)."""
+        return tuple(sock.fileno() for sock in self._socks)
+
     def trusted(self, msg: Message) -> bool:
         """True if ``msg`` may change state: signing is off, or it had a good signature."""
         return self._signing is None or bool(getattr(msg, "_signed", False))

@@ -14,12 +14,21 @@ the same closed-loop step the flight code runs.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from autopilot.closed_loop import batch_itae, itae_run
+from autopilot.closed_loop import (
+    LOG_EULER,
+    LOG_PITCH_CMD,
+    LOG_POS,
+    LOG_ROLL_CMD,
+    LOG_SIZE,
+    STOP_NONE,
+    batch_itae,
+    itae_run,
+    run_closed_loop,
+)
 from autopilot.control.gains import TERMS, ControlSettings, Gains, pack_control_settings
 from autopilot.control.layout import CHANNELS, CTRL_NAMES, R_PITCH, R_ROLL, R_YAW, REF_SIZE
 from sim.layout import PLANT_FULL, PLANT_NAMES, STATE_SIZE
@@ -167,29 +176,72 @@ def experiment_per_channel(exp: StepExperiment, gains: Gains) -> tuple[float, np
     return float(cost), per
 
 
-def _sub_cost(sub: np.ndarray, exp: StepExperiment, base: np.ndarray, index: np.ndarray,
-              threads: int | None) -> np.ndarray:
-    """Top-level chunk cost (picklable through functools.partial)."""
+def fly_step(exp: StepExperiment, gains: Gains) -> tuple[np.ndarray, np.ndarray]:
+    """Fly one gain set through ``exp`` with a log: (t_s (n,), log (n, LOG_SIZE)).
+
+    Row i is the state after control period i, at t = (i + 1) * dt (``closed_loop``'s log
+    columns: pos, vel, euler, U, rotors, tilt, commanded roll/pitch, ground flag).  A run
+    that diverges stops early, so n may be shorter than ``exp.periods``.
+    """
+    x = exp.x0.copy()
+    cstate = np.zeros(8)
+    log = np.zeros((exp.periods, LOG_SIZE))
+    status = np.zeros(3, dtype=np.int64)
+    run_closed_loop(exp.plant_kind, exp.ctrl_kind, x, cstate, exp.pp, gains.as_array(),
+                    exp.cs, exp.ref, np.zeros((1, 3)), exp.dt_s, exp.substeps, log,
+                    STOP_NONE, np.zeros(2), status)
+    n = int(status[0])
+    return exp.t_s[:n], log[:n]
+
+
+def step_errors(exp: StepExperiment, log: np.ndarray) -> np.ndarray:
+    """Absolute errors (n, 6) of a ``fly_step`` log, as the ITAE kernel measures them.
+
+    x, y, z (m) against the reference; roll, pitch (rad) against the commanded angles
+    (the step, or the outer loop's command); yaw (rad) wrapped to [-pi, pi).
+    """
+    n = log.shape[0]
+    ref = exp.ref[:n]
+    e = np.empty((n, 6))
+    e[:, 0:3] = np.abs(ref[:, 0:3] - log[:, LOG_POS:LOG_POS + 3])
+    e[:, 3] = np.abs(log[:, LOG_ROLL_CMD] - log[:, LOG_EULER])
+    e[:, 4] = np.abs(log[:, LOG_PITCH_CMD] - log[:, LOG_EULER + 1])
+    d = ref[:, R_YAW] - log[:, LOG_EULER + 2]
+    e[:, 5] = np.abs((d + np.pi) % (2.0 * np.pi) - np.pi)
+    return e
+
+
+def _sub_cost(sub: np.ndarray, exps: tuple[StepExperiment, ...], base: np.ndarray,
+              index: np.ndarray, threads: int | None) -> np.ndarray:
+    """Top-level chunk cost (picklable through functools.partial): sum over ``exps``."""
     if threads is not None:
         import numba
 
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    return experiment_costs(exp, expand(sub, base, index))
+    full = expand(sub, base, index)
+    total = np.zeros(full.shape[0])
+    for exp in exps:
+        total += experiment_costs(exp, full)
+    return total
 
 
 def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper",
                   params: SimParams | None = None, steps: StepSettings | None = None,
-                  control: ControlSettings | None = None, threads: int | None = None
-                  ) -> Callable[[np.ndarray], np.ndarray]:
+                  control: ControlSettings | None = None, threads: int | None = None,
+                  robust_plants: tuple[str, ...] = ()) -> functools.partial:
     """Batch cost for PSO: (k, d) searched sub-vectors -> (k,) costs.
 
     ``d`` is the stage's channels times the controller's terms (inner: 4 channels, outer:
-    2), in ``stage_indices`` order; the other gains stay as in ``base``.  The result is a
-    ``functools.partial`` of a top-level function, so it pickles for ``--workers``.
-    ``threads`` caps numba's threads in the process that evaluates it (workers).
+    2), in ``stage_indices`` order; the other gains stay as in ``base``.  The cost is the
+    stage's ITAE on ``plant`` plus, for each of ``robust_plants``, the same step test
+    flown on that plant (a robustness term: gains must also fly the other model).  The
+    result is a ``functools.partial`` of a top-level function, so it pickles for
+    ``--workers``; its ``exps`` keyword holds the experiments.  ``threads`` caps numba's
+    threads in the process that evaluates it (use 1 in worker processes).
     """
     if base.controller != controller:
         raise ValueError(f"base gains are {base.controller}, not {controller}")
-    exp = make_experiment(stage, controller, plant, params, steps, control)
-    return functools.partial(_sub_cost, exp=exp, base=base.as_array(),
+    plants = (plant,) + tuple(p for p in robust_plants if p != plant)
+    exps = tuple(make_experiment(stage, controller, p, params, steps, control) for p in plants)
+    return functools.partial(_sub_cost, exps=exps, base=base.as_array(),
                              index=stage_indices(controller, stage), threads=threads)

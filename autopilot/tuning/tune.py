@@ -2,15 +2,19 @@
 
 Stage ``inner`` searches the altitude and attitude gains (PID 12, IBSM 16 dimensions),
 then stage ``outer`` searches x and y (PID 6, IBSM 8) with the stage-1 gains fixed.  The
-starting gains (hand gains by default) are seeded as one particle, so a stage never ends
-worse than it started.  Every gain is searched in log10 space inside absolute bounds
+starting gains (by default the hand gains of ``autopilot/gains/hand.yaml``) are seeded as
+one particle, so a stage never ends worse than it started.  Every gain is searched in log10 space inside absolute bounds
 (``SEARCH_BOUNDS``), chosen per controller, channel and term:
 
 - roughly a decade either side of the hand gains (pole placement), wider downwards;
 - upper limits on the attitude damping terms (PID kd, IBSM c and k2) keep the attitude
   loops' bandwidth (about kd, or c + k2, rad/s) well below the full plant's motor lag
   (30 ms) and tail-servo lag, so paper-plant gains stay flyable on the full plant;
-- integral terms (PID ki, IBSM lambda) reach low values so PSO can switch them nearly off.
+- integral action keeps a floor of about 1/5 of the hand value (PID ki; IBSM lambda and
+  k2, whose product is IBSM's integral gain): the step tests hold no disturbance, so
+  ITAE alone drives these terms to zero (a first paper-configuration run put x/y ki at
+  0.01 and doubled the rms error in a 3 m/s wind), yet wind, the tail rotor's side force
+  and mass errors need them.
 
 ``--bound CH.TERM=LO:HI`` replaces one entry.  The ``tuning:`` header written with the
 gains records controller, plant, per-stage costs before/after, iterations, stop reason,
@@ -21,13 +25,17 @@ from __future__ import annotations
 
 import datetime as _dt
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import Executor, ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
+from importlib import resources
+from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
 
-from autopilot.control.gains import TERMS, ControlSettings, Gains, default_gains
+from autopilot.control.gains import TERMS, ControlSettings, Gains, load_gains_file
 from autopilot.control.layout import CHANNELS
 from autopilot.tuning.executor import make_batch_cost, worker_pool
 from autopilot.tuning.pso import Bounds, PsoProgress, PsoSettings, minimise
@@ -46,21 +54,28 @@ _XY = ("x", "y")
 _RP = ("roll", "pitch")
 SEARCH_BOUNDS: dict[str, dict[tuple[str, ...], dict[str, tuple[float, float]]]] = {
     "pid": {
-        _XY: {"kp": (0.2, 20.0), "ki": (0.01, 5.0), "kd": (0.2, 15.0)},
-        ("z",): {"kp": (0.5, 100.0), "ki": (0.05, 50.0), "kd": (0.5, 30.0)},
-        _RP: {"kp": (5.0, 1000.0), "ki": (0.1, 100.0), "kd": (1.0, 40.0)},
-        ("yaw",): {"kp": (2.0, 400.0), "ki": (0.05, 50.0), "kd": (1.0, 30.0)},
+        _XY: {"kp": (0.5, 20.0), "ki": (0.1, 5.0), "kd": (0.5, 15.0)},
+        ("z",): {"kp": (1.0, 100.0), "ki": (1.0, 50.0), "kd": (1.0, 30.0)},
+        _RP: {"kp": (10.0, 1000.0), "ki": (2.0, 100.0), "kd": (2.0, 40.0)},
+        ("yaw",): {"kp": (4.0, 400.0), "ki": (1.0, 50.0), "kd": (2.0, 30.0)},
     },
     "ibsm": {
-        _XY: {"lambda": (0.05, 20.0), "c": (0.3, 15.0), "k1": (0.01, 5.0), "k2": (0.1, 10.0)},
-        ("z",): {"lambda": (0.1, 90.0), "c": (0.5, 30.0), "k1": (0.02, 10.0),
-                 "k2": (0.3, 20.0)},
-        _RP: {"lambda": (0.5, 400.0), "c": (1.0, 30.0), "k1": (0.05, 20.0),
-              "k2": (0.5, 20.0)},
-        ("yaw",): {"lambda": (0.5, 250.0), "c": (1.0, 30.0), "k1": (0.05, 20.0),
-                   "k2": (0.5, 20.0)},
+        _XY: {"lambda": (0.25, 20.0), "c": (0.3, 15.0), "k1": (0.01, 5.0), "k2": (0.2, 10.0)},
+        ("z",): {"lambda": (2.0, 90.0), "c": (0.5, 30.0), "k1": (0.02, 10.0),
+                 "k2": (0.6, 20.0)},
+        _RP: {"lambda": (7.0, 400.0), "c": (1.0, 30.0), "k1": (0.05, 20.0),
+              "k2": (1.2, 20.0)},
+        ("yaw",): {"lambda": (0.8, 250.0), "c": (0.8, 30.0), "k1": (0.04, 20.0),
+                   "k2": (0.4, 20.0)},
     },
 }
+
+
+def hand_gains(controller: str) -> Gains:
+    """The hand-placed gains shipped in ``autopilot/gains/hand.yaml`` (the PSO's seed)."""
+    ref = resources.files("autopilot") / "gains" / "hand.yaml"
+    with resources.as_file(ref) as path:
+        return load_gains_file(path)[controller]
 
 
 def default_bounds(controller: str, channel: str, term: str) -> tuple[float, float]:
@@ -117,6 +132,7 @@ class TuneSettings:
     steps: StepSettings = field(default_factory=StepSettings)
     control: ControlSettings = field(default_factory=ControlSettings)
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    robust_plants: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.controller not in TERMS:
@@ -126,6 +142,9 @@ class TuneSettings:
         if not self.stages or any(s not in STAGES for s in self.stages):
             raise ValueError(f"stages must be a non-empty subset of {STAGES}, "
                              f"got {self.stages!r}")
+        bad = [p for p in self.robust_plants if p not in ("paper", "full")]
+        if bad:
+            raise ValueError(f"unknown robustness plant '{bad[0]}' (paper or full)")
         if int(self.workers) != self.workers or self.workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {self.workers!r}")
         check_overrides(self.controller, self.bounds)
@@ -180,18 +199,19 @@ def tune(settings: TuneSettings, params: SimParams | None = None,
          date: str | None = None) -> TuneResult:
     """Run the requested stages in order (inner before outer); returns tuned gains.
 
-    ``initial`` defaults to the shipped gains; ``progress(stage, pso_progress,
+    ``initial`` defaults to the hand gains (``hand_gains``), so re-running the shipped
+    configuration reproduces the shipped gains; ``progress(stage, pso_progress,
     particle_steps_per_s)`` is called after each iteration.  The PSO of stage k draws from
     ``numpy.random.default_rng([seed, k])``, so a seed fixes the whole run.
     """
     params = params or SimParams()
-    current = initial or default_gains(settings.controller)
+    current = initial or hand_gains(settings.controller)
     if current.controller != settings.controller:
         raise ValueError(f"initial gains are {current.controller}, not {settings.controller}")
     order = [s for s in STAGES if s in settings.stages]
     results: list[StageResult] = []
     threads = 1 if settings.workers > 1 else None
-    with worker_pool(settings.workers) as pool:
+    with process_pool(settings.workers) as pool:
         for stage in order:
             res, current = _tune_stage(stage, settings, params, current, pool, threads,
                                        progress)
@@ -201,13 +221,32 @@ def tune(settings: TuneSettings, params: SimParams | None = None,
     return TuneResult(gains, tuple(results))
 
 
+@contextmanager
+def process_pool(workers: int) -> Iterator[Executor | None]:
+    """Like ``executor.worker_pool`` but with *spawned* workers (None for 1 worker).
+
+    numba's parallel kernels run on GNU OpenMP threads here, and OpenMP aborts a process
+    forked after it started ("fork() called from a process already using GNU OpenMP"),
+    so the default fork context of ``worker_pool`` kills the workers.
+    """
+    if workers <= 1:
+        with worker_pool(1) as none:
+            yield none
+        return
+    pool = ProcessPoolExecutor(max_workers=int(workers), mp_context=get_context("spawn"))
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: Gains,
                 pool: Any, threads: int | None, progress: ProgressFn | None
                 ) -> tuple[StageResult, Gains]:
     ctrl = settings.controller
     cost_fn = stage_cost_fn(stage, ctrl, current, settings.plant, params, settings.steps,
-                            settings.control, threads)
-    exp = cost_fn.keywords["exp"]
+                            settings.control, threads, settings.robust_plants)
+    periods = sum(e.periods for e in cost_fn.keywords["exps"])
     index = stage_indices(ctrl, stage)
     bounds = stage_bounds(ctrl, stage, settings.bounds)
     start = current.as_array()[index]
@@ -220,11 +259,11 @@ def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: 
     def report(p: PsoProgress) -> None:
         if progress is not None:
             el = time.perf_counter() - t0
-            progress(stage, p, p.evaluations * exp.periods / el if el > 0 else 0.0)
+            progress(stage, p, p.evaluations * periods / el if el > 0 else 0.0)
 
     out = minimise(batch, bounds, settings.pso, rng, report, seed)
     wall = time.perf_counter() - t0
-    rate = out.evaluations * exp.periods / wall if wall > 0 else 0.0
+    rate = out.evaluations * periods / wall if wall > 0 else 0.0
     best = current
     after = cost_before
     if out.best_cost < cost_before:
@@ -248,6 +287,7 @@ def tuning_header(settings: TuneSettings, params: SimParams, results: list[Stage
         "method": "pso",
         "controller": settings.controller,
         "plant": settings.plant,
+        "robust_plants": list(settings.robust_plants),
         "date": date or _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "seed": int(settings.seed),
         "workers": int(settings.workers),
@@ -255,6 +295,7 @@ def tuning_header(settings: TuneSettings, params: SimParams, results: list[Stage
         "particle_steps_per_s": round(steps / wall) if wall > 0 else 0,
         "pso": {k: (v if not isinstance(v, float) else _num(v)) for k, v in pso.items()},
         "steps": {k: _num(v) for k, v in asdict(settings.steps).items()},
+        "control": {k: v for k, v in asdict(settings.control).items() if k != "outer_loop"},
         "control_dt_s": _num(params.control_dt_s),
         "bounds_overrides": {k: [_num(a), _num(b)] for k, (a, b) in settings.bounds.items()},
     }

@@ -1,0 +1,322 @@
+"""Telemetry messages built from the vehicle's state (I/O-free, no clock).
+
+``Telemetry.build(name)`` returns the stream message ``name`` (a StreamScheduler name)
+for the vehicle as it is now, or None if it cannot build it.  Timestamps are the
+vehicle's simulated time since start; SYSTEM_TIME's UNIX time is ``unix_start_s`` plus
+simulated time.  Global positions come from the local position and home
+(``autopilot.geo``).  SERVO_OUTPUT_RAW follows ArduPilot's tri frame: outputs 1, 2 and 4
+are the front-right, front-left and tail motors (PWM 1000 + 1000 * speed / max speed),
+output 7 the tail servo (1500 +/- 500 over the servo's range).  The battery is a simple
+3S 5000 mAh model whose current follows thrust.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from autopilot.geo import deg_to_e7, local_to_global
+from autopilot.mission_items import Home
+from autopilot.vehicle import MissionState, Mode, Vehicle
+from sim.params import P_SERVO_LIM, P_WMAX
+from sim.tricopter import mix
+
+Message = mavlink2.MAVLink_message
+
+MAV_TYPE_TRICOPTER = mavlink2.MAV_TYPE_TRICOPTER
+MAV_AUTOPILOT_ARDUPILOTMEGA = mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
+FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | mavlink2.FIRMWARE_VERSION_TYPE_DEV
+"""0.1.0-dev as AUTOPILOT_VERSION packs it (major, minor, patch, type)."""
+
+SENSORS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG
+           | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+           | mavlink2.MAV_SYS_STATUS_SENSOR_GPS
+           | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+           | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+           | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+           | mavlink2.MAV_SYS_STATUS_AHRS
+           | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY
+           | mavlink2.MAV_SYS_STATUS_PREARM_CHECK)
+CONTROL_BITS = (mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+                | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+                | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+                | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+                | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+                | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
+CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
+UINT16_MAX = 65535
+INT16_MAX = 32767
+
+BATTERY_CAPACITY_MAH = 5000.0
+BATTERY_CELLS = 3
+CELL_FULL_V, CELL_EMPTY_V = 4.2, 3.5
+HOVER_CURRENT_A, IDLE_CURRENT_A, BASE_CURRENT_A = 8.0, 1.0, 0.3
+SAG_OHM = 0.015
+
+
+class Battery:
+    """Charge used by a current that follows thrust, integrated on simulated time."""
+
+    def __init__(self) -> None:
+        self.consumed_mah = 0.0
+        self.current_a = BASE_CURRENT_A
+        self._t_s: float | None = None
+
+    def update(self, t_s: float, vehicle: Vehicle) -> None:
+        """Integrate up to ``t_s`` at the present current, then take the new current."""
+        if self._t_s is not None and t_s > self._t_s:
+            self.consumed_mah += self.current_a * (t_s - self._t_s) / 3.6
+        self._t_s = t_s
+        if vehicle.flying:
+            u1 = max(float(vehicle.flight.last_u[0]), 0.0)
+            frac = u1 / vehicle.flight.hover_thrust_n
+            self.current_a = IDLE_CURRENT_A + (HOVER_CURRENT_A - IDLE_CURRENT_A) * frac ** 1.5
+        else:
+            self.current_a = IDLE_CURRENT_A if vehicle.armed else BASE_CURRENT_A
+
+    @property
+    def remaining(self) -> float:
+        """State of charge, 0..1."""
+        return min(max(1.0 - self.consumed_mah / BATTERY_CAPACITY_MAH, 0.0), 1.0)
+
+    @property
+    def voltage_v(self) -> float:
+        """Pack voltage under load (V)."""
+        cell = CELL_EMPTY_V + (CELL_FULL_V - CELL_EMPTY_V) * self.remaining
+        return BATTERY_CELLS * cell - SAG_OHM * self.current_a
+
+
+def heading_cdeg(yaw_rad: float) -> int:
+    """Heading 0..35999 cdeg from a yaw in rad."""
+    return int(round(math.degrees(yaw_rad) * 100.0)) % 36000
+
+
+def _i32(v: float) -> int:
+    return int(max(min(round(v), 2**31 - 1), -(2**31)))
+
+
+def _i16(v: float) -> int:
+    return int(max(min(round(v), 32767), -32768))
+
+
+class Telemetry:
+    """Builds the vehicle's telemetry messages (see the module docstring)."""
+
+    def __init__(self, vehicle: Vehicle, home: Home, sysid: int = 1, compid: int = 1,
+                 unix_start_s: float = 0.0) -> None:
+        self.vehicle = vehicle
+        self.home = home
+        self.sysid, self.compid = sysid, compid
+        self.unix_start_s = unix_start_s
+        self.battery = Battery()
+        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._builders = {
+            "HEARTBEAT": self.heartbeat, "SYS_STATUS": self.sys_status,
+            "SYSTEM_TIME": self.system_time, "ATTITUDE": self.attitude,
+            "ATTITUDE_QUATERNION": self.attitude_quaternion,
+            "LOCAL_POSITION_NED": self.local_position_ned,
+            "GLOBAL_POSITION_INT": self.global_position_int, "GPS_RAW_INT": self.gps_raw_int,
+            "VFR_HUD": self.vfr_hud, "BATTERY_STATUS": self.battery_status,
+            "EXTENDED_SYS_STATE": self.extended_sys_state,
+            "HOME_POSITION": self.home_position, "MISSION_CURRENT": self.mission_current,
+            "POSITION_TARGET_LOCAL_NED": self.position_target_local_ned,
+            "SERVO_OUTPUT_RAW": self.servo_output_raw,
+            "AUTOPILOT_VERSION": self.autopilot_version,
+        }
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Messages this builder can make (streams plus on-request ones)."""
+        return tuple(self._builders)
+
+    def build(self, name: str) -> Message | None:
+        """The message ``name`` for the vehicle now, or None if unknown."""
+        builder = self._builders.get(name)
+        return None if builder is None else builder()
+
+    # -- time -----------------------------------------------------------------------
+
+    @property
+    def time_boot_ms(self) -> int:
+        return int(round(self.vehicle.t_s * 1000.0)) & 0xFFFFFFFF
+
+    @property
+    def time_usec(self) -> int:
+        return int(round(self.vehicle.t_s * 1e6))
+
+    # -- messages -------------------------------------------------------------------
+
+    def heartbeat(self) -> Message:
+        v = self.vehicle
+        base = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if v.armed:
+            base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
+        if v.flying and v.gcs_failsafe:
+            status = mavlink2.MAV_STATE_CRITICAL
+        elif v.flying:
+            status = mavlink2.MAV_STATE_ACTIVE
+        else:
+            status = mavlink2.MAV_STATE_STANDBY
+        return self.mav.heartbeat_encode(MAV_TYPE_TRICOPTER, MAV_AUTOPILOT_ARDUPILOTMEGA, base,
+                                         int(v.mode), status, 3)
+
+    def sys_status(self) -> Message:
+        v = self.vehicle
+        enabled = SENSORS if v.armed else SENSORS & ~CONTROL_BITS
+        health = SENSORS | mavlink2.MAV_SYS_STATUS_GEOFENCE  # no fence, never breached
+        if not v.armed and v.prearm_failure():
+            health &= ~mavlink2.MAV_SYS_STATUS_PREARM_CHECK
+        b = self.battery
+        return self.mav.sys_status_encode(
+            SENSORS, enabled, health, 100, int(round(b.voltage_v * 1000)),
+            int(round(b.current_a * 100)), int(round(b.remaining * 100)), 0, 0, 0, 0, 0, 0)
+
+    def system_time(self) -> Message:
+        unix_us = int(round((self.unix_start_s + self.vehicle.t_s) * 1e6))
+        return self.mav.system_time_encode(unix_us, self.time_boot_ms)
+
+    def attitude(self) -> Message:
+        f = self.vehicle.flight
+        roll, pitch, yaw = f.euler_rad
+        p, q, r = f.body_rates_rad_s
+        return self.mav.attitude_encode(self.time_boot_ms, roll, pitch, yaw, p, q, r)
+
+    def attitude_quaternion(self) -> Message:
+        f = self.vehicle.flight
+        w, x, y, z = f.quaternion
+        p, q, r = f.body_rates_rad_s
+        return self.mav.attitude_quaternion_encode(self.time_boot_ms, w, x, y, z, p, q, r)
+
+    def local_position_ned(self) -> Message:
+        f = self.vehicle.flight
+        x, y, z = f.pos_ned
+        vx, vy, vz = f.vel_ned
+        return self.mav.local_position_ned_encode(self.time_boot_ms, x, y, z, vx, vy, vz)
+
+    def _global(self) -> tuple[int, int, int, int]:
+        """(lat degE7, lon degE7, alt mm AMSL, relative alt mm) of the vehicle."""
+        n, e, d = self.vehicle.flight.pos_ned
+        lat, lon = local_to_global(float(n), float(e), self.home)
+        return (deg_to_e7(lat), deg_to_e7(lon), _i32((self.home.alt_m - d) * 1000.0),
+                _i32(-d * 1000.0))
+
+    def global_position_int(self) -> Message:
+        f = self.vehicle.flight
+        lat, lon, alt, rel = self._global()
+        vx, vy, vz = f.vel_ned
+        return self.mav.global_position_int_encode(
+            self.time_boot_ms, lat, lon, alt, rel, _i16(vx * 100), _i16(vy * 100),
+            _i16(vz * 100), heading_cdeg(f.euler_rad[2]))
+
+    def gps_raw_int(self) -> Message:
+        f = self.vehicle.flight
+        lat, lon, alt, _rel = self._global()
+        vn, ve, _vd = f.vel_ned
+        speed = math.hypot(vn, ve)
+        cog = heading_cdeg(math.atan2(ve, vn)) if speed > 0.05 else UINT16_MAX
+        return self.mav.gps_raw_int_encode(
+            self.time_usec, mavlink2.GPS_FIX_TYPE_3D_FIX, lat, lon, alt, 80, 120,
+            int(round(speed * 100)), cog, 12, alt, 300, 500, 100, 0, 0)
+
+    def vfr_hud(self) -> Message:
+        v = self.vehicle
+        f = v.flight
+        vel = f.vel_ned
+        wind = np.asarray(f.params.environment.wind_ned_m_s, dtype=float)
+        air = float(np.linalg.norm((vel - wind)[0:2]))
+        ground = float(np.linalg.norm(vel[0:2]))
+        throttle = 0
+        if v.flying:
+            frac = float(f.last_u[0]) / f.params.limits.thrust_max_n
+            throttle = int(round(min(max(frac, 0.0), 1.0) * 100))
+        return self.mav.vfr_hud_encode(air, ground, int(f.heading_deg()) % 360, throttle,
+                                       self.home.alt_m + f.altitude_m, float(-vel[2]))
+
+    def battery_status(self) -> Message:
+        b = self.battery
+        cell_mv = int(round(b.voltage_v / BATTERY_CELLS * 1000))
+        cells = [cell_mv] * BATTERY_CELLS + [UINT16_MAX] * (10 - BATTERY_CELLS)
+        return self.mav.battery_status_encode(
+            0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO, INT16_MAX,
+            cells, int(round(b.current_a * 100)), int(round(b.consumed_mah)), -1,
+            int(round(b.remaining * 100)))
+
+    def extended_sys_state(self) -> Message:
+        return self.mav.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED,
+                                                  int(self.vehicle.landed_state))
+
+    def home_position(self) -> Message:
+        h = self.home
+        return self.mav.home_position_encode(
+            deg_to_e7(h.lat_deg), deg_to_e7(h.lon_deg), _i32(h.alt_m * 1000.0), 0.0, 0.0, 0.0,
+            [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.time_usec)
+
+    def mission_current_fields(self) -> tuple[int, int, int, int]:
+        """(seq, total, mission_state, mission_mode) as MISSION_CURRENT carries them."""
+        v = self.vehicle
+        plan = v.plan
+        total = UINT16_MAX if plan is None else plan.total
+        state = MissionState.NO_MISSION if plan is None else v.mission_state
+        mode = 1 if v.mode == Mode.AUTO else 2
+        return v.current_seq, total, int(state), mode
+
+    def mission_current(self) -> Message:
+        return self.mav.mission_current_encode(*self.mission_current_fields())
+
+    def position_target_local_ned(self) -> Message:
+        r = self.vehicle.last_ref
+        return self.mav.position_target_local_ned_encode(
+            self.time_boot_ms, mavlink2.MAV_FRAME_LOCAL_NED, 0, *(float(x) for x in r[0:9]),
+            float(r[9]), float(r[10]))
+
+    def servo_output_raw(self) -> Message:
+        v = self.vehicle
+        f = v.flight
+        motors = [1000, 1000, 1000]
+        servo = 1500
+        if v.flying:
+            act = f.last_act
+            if not np.any(act):
+                act = np.zeros(4)
+                mix(np.ascontiguousarray(f.last_u, dtype=float), f.pp, act)
+            w_max, tilt_max = f.pp[P_WMAX], f.pp[P_SERVO_LIM]
+            motors = [1000 + int(round(1000 * min(max(w / w_max, 0.0), 1.0))) for w in act[0:3]]
+            servo = 1500 + int(round(500 * min(max(act[3] / tilt_max, -1.0), 1.0)))
+        elif v.armed:
+            motors = [1100, 1100, 1100]  # spin-when-armed idle
+        return self.mav.servo_output_raw_encode(
+            self.time_usec & 0xFFFFFFFF, 0, motors[0], motors[1], 0, motors[2], 0, 0, servo, 0)
+
+    def autopilot_version(self) -> Message:
+        uid = 0x7A1C0000 + self.sysid
+        return self.mav.autopilot_version_encode(
+            CAPABILITIES, FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, uid)
+
+    # -- events ---------------------------------------------------------------------
+
+    def statustext(self, text: str, severity: int, chunk_id: int) -> list[Message]:
+        """STATUSTEXT messages for ``text``; longer than 50 bytes it is sent in chunks
+        sharing ``chunk_id`` (MAVLink 2 STATUSTEXT id/chunk_seq)."""
+        data = text.encode("ascii", errors="replace")
+        if len(data) <= 50:
+            return [self.mav.statustext_encode(severity, data)]
+        chunks = [data[i:i + 50] for i in range(0, len(data), 50)]
+        if len(chunks[-1]) == 50:
+            chunks.append(b"")
+        return [self.mav.statustext_encode(severity, c, chunk_id, k)
+                for k, c in enumerate(chunks)]
+
+    def mission_item_reached(self, seq: int) -> Message:
+        return self.mav.mission_item_reached_encode(seq)
+

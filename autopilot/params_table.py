@@ -1,0 +1,151 @@
+"""The MAVLink parameter table: names (<= 16 chars) onto gains, settings and the sim.
+
+Units follow ArduPilot where ArduPilot has the same parameter, so that QGroundControl's
+and MAVProxy's ArduCopter metadata show them right: WPNAV_SPEED, WPNAV_SPEED_UP,
+LAND_SPEED and WPNAV_RADIUS and RTL_ALT are in **cm/s and cm**; FS_GCS_ENABLE uses
+ArduCopter's values (0 off, 4/5 land, any other non-zero value RTL); ARMING_CHECK 0
+skips the pre-arm checks; timeouts are in seconds.  Gains are named
+``PID_<CH>_<KP|KI|KD>`` and ``IBSM_<CH>_<LAM|C|K1|K2>`` with ``<CH>`` one of X, Y, Z,
+ROLL, PITCH, YAW.
+
+``param_specs`` builds the table with the vehicle's starting values as defaults;
+``apply_param`` carries one change into the vehicle (the ParamServer's ``on_change``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import replace
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from autopilot.control.gains import TERMS, Gains
+from autopilot.control.layout import CHANNELS
+from autopilot.mavlink.param_server import ParamSpec
+from autopilot.vehicle import Vehicle, VehicleSettings
+
+REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
+INT8 = mavlink2.MAV_PARAM_TYPE_INT8
+INT32 = mavlink2.MAV_PARAM_TYPE_INT32
+GAIN_MAX = 10_000.0
+CONTROLLERS = ("pid", "ibsm")
+PREFIX = {"pid": "PID", "ibsm": "IBSM"}
+TERM_NAMES = {"kp": "KP", "ki": "KI", "kd": "KD", "lambda": "LAM", "c": "C", "k1": "K1",
+              "k2": "K2"}
+
+# parameter -> (VehicleSettings field, scale from parameter units to SI)
+SETTING_PARAMS: Mapping[str, tuple[str, float]] = {
+    "WPNAV_SPEED": ("cruise_speed_m_s", 0.01),
+    "WPNAV_RADIUS": ("acceptance_radius_m", 0.01),
+    "WPNAV_SPEED_UP": ("climb_speed_m_s", 0.01),
+    "LAND_SPEED": ("descent_speed_m_s", 0.01),
+    "RTL_ALT": ("rtl_alt_m", 0.01),
+    "FS_GCS_ENABLE": ("fs_gcs_enable", 1.0),
+    "FS_GCS_TIMEOUT": ("fs_gcs_timeout_s", 1.0),
+    "DISARM_DELAY": ("disarm_delay_s", 1.0),
+    "GUID_TIMEOUT": ("target_timeout_s", 1.0),
+    "ARMING_CHECK": ("arming_check", 1.0),
+}
+WIND_SPEED = "SIM_WIND_SPD"
+WIND_DIR = "SIM_WIND_DIR"
+CTRL_TYPE = "CTRL_TYPE"
+
+
+def gain_name(controller: str, channel: str, term: str) -> str:
+    """MAVLink name of one gain, e.g. ``PID_X_KP``, ``IBSM_ROLL_LAM``."""
+    return f"{PREFIX[controller]}_{channel.upper()}_{TERM_NAMES[term]}"
+
+
+def gain_names() -> dict[str, tuple[str, str, str]]:
+    """Every gain parameter name -> (controller, channel, term)."""
+    return {gain_name(c, ch, t): (c, ch, t)
+            for c in CONTROLLERS for ch in CHANNELS for t in TERMS[c]}
+
+
+def param_specs(gains: Mapping[str, Gains], controller: str,
+                settings: VehicleSettings | None = None, wind_m_s: float = 0.0,
+                wind_from_deg: float = 0.0) -> tuple[ParamSpec, ...]:
+    """The whole table; defaults are the given starting gains, controller and settings."""
+    s = settings or VehicleSettings()
+    specs: list[ParamSpec] = [
+        ParamSpec(CTRL_TYPE, INT8, float(CONTROLLERS.index(controller)), 0, 1,
+                  "active controller: 0 PID, 1 IBSM (switchable in flight)"),
+    ]
+    for name, (c, ch, t) in gain_names().items():
+        v = float(gains[c].get(ch, t))
+        specs.append(ParamSpec(name, REAL32, v, 0.0, max(GAIN_MAX, v),
+                               f"{c.upper()} {ch} {t} gain"))
+
+    def setting(name: str, ptype: int, lo: float, hi: float, text: str) -> ParamSpec:
+        field, scale = SETTING_PARAMS[name]
+        value = getattr(s, field) / scale
+        value = float(round(value)) if ptype != REAL32 else float(f"{value:.6g}")
+        return ParamSpec(name, ptype, min(max(value, lo), hi), lo, hi, text)
+
+    specs += [
+        setting("WPNAV_SPEED", REAL32, 10.0, 2000.0, "cruise speed on mission legs, cm/s"),
+        setting("WPNAV_RADIUS", REAL32, 1.0, 1000.0, "waypoint acceptance radius, cm"),
+        setting("WPNAV_SPEED_UP", REAL32, 10.0, 1000.0, "climb speed (takeoff, RTL), cm/s"),
+        setting("LAND_SPEED", REAL32, 10.0, 200.0, "landing descent speed, cm/s"),
+        setting("RTL_ALT", REAL32, 100.0, 10000.0, "lowest altitude for RTL's return, cm"),
+        setting("FS_GCS_ENABLE", INT8, 0, 6,
+                "GCS heartbeat failsafe in GUIDED: 0 off, 4/5 LAND, other RTL"),
+        setting("FS_GCS_TIMEOUT", REAL32, 1.0, 120.0,
+                "GCS heartbeat age (link s) that triggers the failsafe"),
+        setting("DISARM_DELAY", INT8, 0, 127,
+                "armed on the ground without takeoff: auto-disarm after s (0 never)"),
+        setting("GUID_TIMEOUT", REAL32, 0.1, 10.0,
+                "guided target age (link s) after which the vehicle holds position"),
+        setting("ARMING_CHECK", INT32, 0, 2**24 - 1,
+                "pre-arm checks: 0 none, any other value all (ArduPilot's bitmask)"),
+        ParamSpec(WIND_SPEED, REAL32, float(f"{wind_m_s:.6g}"), 0.0, max(40.0, wind_m_s),
+                  "simulated mean wind speed, m/s (gusts 30 %)"),
+        ParamSpec(WIND_DIR, REAL32, float(f"{wind_from_deg % 360.0:.6g}"), 0.0, 360.0,
+                  "direction the simulated wind blows from, deg (0 north)"),
+    ]
+    return tuple(specs)
+
+
+def apply_param(vehicle: Vehicle, name: str, value: float, values: Mapping[str, float]
+                ) -> None:
+    """Carry parameter ``name`` = ``value`` into the vehicle.
+
+    ``values`` is the whole current table (wind speed and direction act together).
+    Raises ValueError for a value the vehicle cannot take (the change is then vetoed).
+    """
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: value must be finite")
+    if name == CTRL_TYPE:
+        vehicle.set_controller(CONTROLLERS[int(value)])
+        return
+    gains = gain_names()
+    if name in gains:
+        c, ch, t = gains[name]
+        vehicle.flight.set_gains(vehicle.flight.gains[c].replace(ch, t, value))
+        return
+    if name in SETTING_PARAMS:
+        field, scale = SETTING_PARAMS[name]
+        current = getattr(vehicle.settings, field)
+        new = int(value) if isinstance(current, int) else value * scale
+        vehicle.apply_settings(replace(vehicle.settings, **{field: new}))
+        return
+    if name in (WIND_SPEED, WIND_DIR):
+        speed = value if name == WIND_SPEED else values.get(WIND_SPEED, 0.0)
+        direction = value if name == WIND_DIR else values.get(WIND_DIR, 0.0)
+        vehicle.set_wind(float(speed), float(direction))
+        return
+    raise ValueError(f"unknown parameter {name}")
+
+
+def apply_all(vehicle: Vehicle, values: Mapping[str, float],
+              specs: tuple[ParamSpec, ...]) -> None:
+    """Apply the values that differ from the table's defaults (at start-up).
+
+    The defaults were taken from the vehicle, so the rest is in place already (and a
+    wind set by ``--sim-params`` is not replaced by SIM_WIND_SPD 0).
+    """
+    for spec in specs:
+        value = values.get(spec.name, spec.default)
+        if value != spec.default:
+            apply_param(vehicle, spec.name, value, values)

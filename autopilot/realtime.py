@@ -1,0 +1,169 @@
+"""The real-time shell: paces simulated time against the wall clock, moves datagrams.
+
+This is the only place of the vehicle that reads the wall clock.  Each pass of the loop:
+
+1. advance simulated time to ``(wall - wall0) * speedup`` in whole control periods, in
+   slices no longer than the fastest telemetry stream's interval (so every stream gets
+   its slots), polling the protocol after each slice and sending what is due;
+2. receive every pending datagram and hand each message to the protocol at the
+   vehicle's present simulated time, sending the replies on the peer's own link;
+3. wait for the next datagram (``select``) or the next pass: the next stream slot when
+   slots are more than a tick apart in wall time (low speedups: streams leave on time
+   with few passes), else the next ``tick_s``.
+
+A pass that finds the simulation more than ``max_catchup_s`` (wall) behind drops the
+backlog instead of racing to catch up: simulated time then falls behind the wall clock
+(counted in ``stats.resyncs``).  The wall clock and sleep are injectable for tests.
+"""
+
+from __future__ import annotations
+
+import math
+import select
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from autopilot.mavlink.transport import UdpLinks
+from autopilot.mavlink.vehicle_protocol import BROADCAST, Outgoing, VehicleProtocol
+
+DEFAULT_TICK_S = 0.01
+DEFAULT_MAX_CATCHUP_S = 0.25
+MAX_SLICE_S = 0.05
+
+
+@dataclass
+class LoopStats:
+    """Pacing counters of one run."""
+
+    passes: int = 0
+    slices: int = 0
+    resyncs: int = 0
+    dropped_sim_s: float = 0.0
+    max_behind_s: float = 0.0
+    sent: int = 0
+    received: int = 0
+    handler_errors: int = 0
+
+
+class RealtimeLoop:
+    """Runs a ``VehicleProtocol`` over ``UdpLinks`` in (scaled) real time."""
+
+    def __init__(self, links: UdpLinks, protocol: VehicleProtocol, speedup: float = 1.0, *,
+                 tick_s: float = DEFAULT_TICK_S, max_catchup_s: float = DEFAULT_MAX_CATCHUP_S,
+                 clock: Callable[[], float] = time.monotonic,
+                 wait: Callable[[tuple[int, ...], float], None] | None = None) -> None:
+        if not (math.isfinite(speedup) and speedup > 0):
+            raise ValueError(f"speedup must be a positive number, got {speedup}")
+        self.links = links
+        self.protocol = protocol
+        self.vehicle = protocol.vehicle
+        self.speedup = float(speedup)
+        self.tick_s = tick_s
+        self.max_catchup_s = max_catchup_s
+        self.clock = clock
+        self.wait = wait or _select_wait
+        self.stats = LoopStats()
+        self._wall0: float | None = None
+        self._sim0 = 0.0
+
+    @property
+    def sim_target_s(self) -> float:
+        """Where simulated time should be now by the wall clock."""
+        if self._wall0 is None:
+            return self.vehicle.t_s
+        return self._sim0 + (self.clock() - self._wall0) * self.speedup
+
+    def run(self, stop: Callable[[], bool]) -> None:
+        """Loop until ``stop()`` returns True."""
+        self._wall0 = self.clock()
+        self._sim0 = self.vehicle.t_s
+        fds = self.links.filenos()
+        while not stop():
+            self.run_pass()
+            now = self.clock()
+            self.wait(fds, self.next_wake(now) - now)
+
+    def next_wake(self, now: float) -> float:
+        """Wall time of the next pass: the next stream slot when slots are further apart
+        than a tick (low speedups), else the next tick."""
+        assert self._wall0 is not None
+        slot_s = min(MAX_SLICE_S, self.protocol.min_stream_interval_s())
+        if slot_s / self.speedup >= self.tick_s:
+            sim_next = (math.floor(self.vehicle.t_s / slot_s + 1e-6) + 1) * slot_s
+            return self._wall0 + (sim_next - self._sim0) / self.speedup
+        return self._wall0 + (math.floor((now - self._wall0) / self.tick_s) + 1) * self.tick_s
+
+    def run_pass(self) -> None:
+        """One pass: advance simulated time, then receive and answer."""
+        if self._wall0 is None:
+            self._wall0 = self.clock()
+            self._sim0 = self.vehicle.t_s
+        self.stats.passes += 1
+        self.advance(self.sim_target_s)
+        self.receive()
+
+    def advance(self, target_s: float) -> None:
+        """Fly to ``target_s`` in stream-sized slices, polling and sending after each."""
+        v = self.vehicle
+        dt = v.flight.dt_s
+        behind = target_s - v.t_s
+        self.stats.max_behind_s = max(self.stats.max_behind_s, behind / self.speedup)
+        limit = self.max_catchup_s * self.speedup
+        if behind > limit:  # too far behind: drop the backlog
+            self.stats.resyncs += 1
+            self.stats.dropped_sim_s += behind - limit
+            self._sim0 -= behind - limit
+            target_s = v.t_s + limit
+        k_target = int(math.floor(target_s / dt + 1e-6))
+        slice_k = max(1, int(round(min(MAX_SLICE_S, self.protocol.min_stream_interval_s())
+                                   / dt)))
+        k = int(round(v.t_s / dt))
+        if k >= k_target:
+            self.send(self.protocol.poll(v.t_s))
+            return
+        while k < k_target:
+            k = min(k_target, (k // slice_k + 1) * slice_k)  # slices end on stream slots
+            v.step(k * dt)
+            self.stats.slices += 1
+            self.send(self.protocol.poll(v.t_s))
+
+    def receive(self) -> None:
+        """Hand every pending message to the protocol at the vehicle's time.
+
+        A message whose handling raises is reported on stderr and dropped: one bad
+        message must not stop the vehicle.
+        """
+        for peer, msg in self.links.receive():
+            self.stats.received += 1
+            try:
+                out = self.protocol.handle(msg, self.vehicle.t_s, peer,
+                                           self.links.trusted(msg))
+            except Exception as exc:  # noqa: BLE001  (a server loop keeps serving)
+                self.stats.handler_errors += 1
+                print(f"autopilot: dropped {msg.get_type()} from {peer}: {exc!r}",
+                      file=sys.stderr, flush=True)
+                continue
+            self.send(out)
+
+    def send(self, out: Outgoing) -> None:
+        """Send each (destination, message): BROADCAST to every peer, else to the peer."""
+        for dest, msg in out:
+            if dest is BROADCAST:
+                self.stats.sent += self.links.broadcast(msg)
+            else:
+                try:
+                    self.stats.sent += int(self.links.send(dest, msg))
+                except KeyError:
+                    pass  # a peer we never heard from: nothing to answer
+
+
+def _select_wait(fds: tuple[int, ...], timeout_s: float) -> None:
+    """Sleep up to ``timeout_s``, waking early when a socket has data."""
+    if timeout_s <= 0:
+        return
+    try:
+        select.select(fds, [], [], timeout_s)
+    except (OSError, ValueError):  # sockets closed under us: just sleep
+        time.sleep(timeout_s)

@@ -1,0 +1,196 @@
+"""`autopilot tune`: two-stage PSO tuning of one controller against the step-test ITAE.
+
+    autopilot tune --controller pid|ibsm [--stage inner|outer|both] [--plant paper|full]
+                   [--robust-plant auto|none|paper|full] [--swarm 30] [--iterations 1000]
+                   [--patience N] [--seed N] [--workers N] [--gains FILE]
+                   [--bound CH.TERM=LO:HI ...] [--out FILE.yaml] [--json] [--quiet]
+
+Writes a gains file that ``--gains`` accepts.  Bad options exit 2 with a one-line message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, NoReturn
+
+from autopilot.control.gains import Gains, GainsFileError, gains_to_yaml, load_gains_file
+from autopilot.options import OptionError, sim_params_from_args
+from autopilot.tuning.pso import PsoProgress, PsoSettings
+from autopilot.tuning.tune import TuneResult, TuneSettings, tune
+from sim.params import SimParams
+
+STAGE_CHOICES = {"inner": ("inner",), "outer": ("outer",), "both": ("inner", "outer")}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises OptionError instead of printing usage and exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        raise OptionError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="autopilot tune", description="PSO tuning of a controller against "
+                "the ITAE of the two-stage step tests (paper eq. 40, Table 1).")
+    p.add_argument("--controller", required=True, help="pid or ibsm")
+    p.add_argument("--stage", default="both", help="inner, outer or both (default both)")
+    p.add_argument("--plant", default="paper", help="plant to tune on: paper or full")
+    p.add_argument("--robust-plant", default="auto",
+                   help="also fly each particle's step test on this plant and add its ITAE: "
+                        "none, paper or full (default auto = full when tuning on paper)")
+    p.add_argument("--swarm", type=int, default=30, help="swarm size (default 30)")
+    p.add_argument("--iterations", type=int, default=1000,
+                   help="maximum iterations per stage (default 1000)")
+    p.add_argument("--patience", type=int, default=None,
+                   help="stop a stage after N iterations without improvement (default off)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="worker processes (default 1: numba threads in this process)")
+    p.add_argument("--gains", metavar="FILE",
+                   help="start from these gains (default: autopilot/gains/hand.yaml)")
+    p.add_argument("--sim-params", metavar="FILE", help="vehicle YAML to tune against")
+    p.add_argument("--bound", action="append", default=[], metavar="CH.TERM=LO:HI",
+                   help="override one gain's search range, e.g. roll.kp=5:300 (repeatable)")
+    p.add_argument("--out", metavar="FILE", help="gains file to write "
+                   "(default tuned_<controller>.yaml)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def parse_bound(text: str) -> tuple[str, tuple[float, float]]:
+    """'roll.kp=5:300' -> ('roll.kp', (5.0, 300.0)); OptionError if malformed."""
+    key, eq, rng = text.partition("=")
+    lo, colon, hi = rng.partition(":")
+    try:
+        if not (eq and colon):
+            raise ValueError
+        bounds = (float(lo), float(hi))
+    except ValueError:
+        raise OptionError(f"--bound '{text}': expected CH.TERM=LO:HI, e.g. roll.kp=5:300"
+                          ) from None
+    return key.strip(), bounds
+
+
+def settings_from_args(args: argparse.Namespace) -> TuneSettings:
+    """TuneSettings from parsed options; OptionError for any bad value."""
+    if args.controller not in ("pid", "ibsm"):
+        raise OptionError(f"unknown controller '{args.controller}' (choose pid or ibsm)")
+    if args.stage not in STAGE_CHOICES:
+        raise OptionError(f"unknown stage '{args.stage}' (choose inner, outer or both)")
+    if args.plant not in ("paper", "full"):
+        raise OptionError(f"unknown plant '{args.plant}' (choose paper or full)")
+    robust = args.robust_plant
+    if robust not in ("auto", "none", "paper", "full"):
+        raise OptionError(f"unknown --robust-plant '{robust}' (auto, none, paper or full)")
+    if robust == "auto":
+        robust = "full" if args.plant == "paper" else "none"
+    robust_plants = () if robust in ("none", args.plant) else (robust,)
+    for name, value in (("--swarm", args.swarm), ("--iterations", args.iterations),
+                        ("--workers", args.workers)):
+        if value < 1:
+            raise OptionError(f"{name} must be >= 1, got {value}")
+    if args.patience is not None and args.patience < 1:
+        raise OptionError(f"--patience must be >= 1, got {args.patience}")
+    bounds = dict(parse_bound(b) for b in args.bound)
+    try:
+        pso = PsoSettings(swarm_size=args.swarm, max_iterations=args.iterations,
+                          patience=args.patience)
+        return TuneSettings(controller=args.controller, plant=args.plant,
+                            stages=STAGE_CHOICES[args.stage], pso=pso, seed=args.seed,
+                            workers=args.workers, bounds=bounds,
+                            robust_plants=robust_plants)
+    except ValueError as exc:
+        raise OptionError(str(exc)) from None
+
+
+def initial_gains(args: argparse.Namespace) -> Gains | None:
+    """The --gains file's section for the controller, or None for the hand gains."""
+    if not args.gains:
+        return None
+    try:
+        sections = load_gains_file(args.gains)
+    except GainsFileError as exc:
+        raise OptionError(str(exc)) from None
+    if args.controller not in sections:
+        raise OptionError(f"{args.gains}: no '{args.controller}' section")
+    return sections[args.controller]
+
+
+def summary(result: TuneResult, out: Path) -> dict[str, Any]:
+    """The --json document: per-stage costs, iterations run, throughput, output file."""
+    stages = {s.stage: s.header() for s in result.stages}
+    return {
+        "controller": result.gains.controller,
+        "plant": result.gains.tuning.get("plant"),
+        "robust_plants": result.gains.tuning.get("robust_plants"),
+        "stages": stages,
+        "cost_before": {k: v["cost_before"] for k, v in stages.items()},
+        "cost_after": {k: v["cost_after"] for k, v in stages.items()},
+        "iterations_run": sum(s.iterations for s in result.stages),
+        "particle_steps_per_s": round(result.particle_steps_per_s),
+        "out": str(out),
+    }
+
+
+def _run(args: argparse.Namespace, settings: TuneSettings, params: SimParams,
+         start: Gains | None) -> TuneResult:
+    """Tune with a rich progress bar on stderr (unless --quiet)."""
+    if args.quiet:
+        return tune(settings, params, start)
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("best {task.fields[best]}"), TextColumn("{task.fields[rate]}"),
+               TimeElapsedColumn())
+    with Progress(*columns, console=Console(stderr=True)) as bar:
+        tasks: dict[str, Any] = {}
+
+        def progress(stage: str, p: PsoProgress, rate: float) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(f"{settings.controller} {stage}",
+                                            total=settings.pso.max_iterations,
+                                            best="-", rate="-")
+            bar.update(tasks[stage], completed=p.iteration, best=f"{p.best_cost:.5g}",
+                       rate=f"{rate / 1e6:.2f} M particle-steps/s")
+
+        result = tune(settings, params, start, progress)
+        for s in result.stages:  # mark early-stopped stages complete
+            if s.stage in tasks:
+                bar.update(tasks[s.stage], total=s.iterations, completed=s.iterations)
+        return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit code (2 for bad options)."""
+    try:
+        args = build_parser().parse_args(argv)
+        settings = settings_from_args(args)
+        start = initial_gains(args)
+        params = sim_params_from_args(args)
+        out = Path(args.out or f"tuned_{settings.controller}.yaml")
+        if not out.parent.is_dir():
+            raise OptionError(f"--out {out}: directory {out.parent} does not exist")
+    except OptionError as exc:
+        print(f"autopilot tune: error: {exc}", file=sys.stderr)
+        return 2
+    result = _run(args, settings, params, start)
+    out.write_text(gains_to_yaml(result.gains))
+    if args.json:
+        print(json.dumps(summary(result, out), indent=2))
+    else:
+        for s in result.stages:
+            print(f"{settings.controller} {s.stage}: ITAE {s.cost_before:.5g} -> "
+                  f"{s.cost_after:.5g} in {s.iterations} iterations ({s.stop_reason}), "
+                  f"{s.wall_s:.1f} s, {s.particle_steps_per_s / 1e6:.2f} M particle-steps/s")
+        print(f"wrote {out}")
+    return 0 if all(math.isfinite(s.cost_after) for s in result.stages) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,174 @@
+"""Throughput of the tuner: batch_itae particle-steps/s and the wall time of one PSO stage.
+
+    .venv/bin/python benchmarks/bench_tune.py [--repeats 5] [--stage-iterations 1000]
+                                              [--stage-runs 1] [--skip-stage]
+
+A *particle-step* is one control period (2 ms, two RK4 plant steps) of one particle.
+Prints: batch_itae on the paper plant for PID and IBSM, swarm 30, 10 s step test (inner
+stage), median of ``--repeats``; the same on the full plant; a breakdown per control
+period (plant RK4, control law, ITAE bookkeeping, thread scaling, PSO overhead); and the
+wall time of one paper-configuration stage (30 particles, ``--stage-iterations``, no
+patience, paper plant only and with the default full-plant robustness term).
+Target: 60 s per stage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numba
+import numpy as np
+from numba import njit
+
+from autopilot.control.gains import default_gains
+from autopilot.control.ibsm import ibsm_control
+from autopilot.control.layout import CTRL_PID, MEAS_SIZE
+from autopilot.control.pid import pid_control
+from autopilot.tuning.pso import PsoSettings, minimise
+from autopilot.tuning.step_tests import experiment_costs, make_experiment, stage_indices
+from autopilot.tuning.tune import TuneSettings, stage_bounds, tune
+from sim.integrate import make_workspace, rk4_step
+
+SWARM = 30
+
+
+def swarm_for(ctrl: str, rng: np.random.Generator) -> np.ndarray:
+    """(30, 24): hand gains with the inner-stage gains drawn log-uniformly in the bounds,
+    the hand gains themselves as row 0 (a realistic first PSO iteration)."""
+    base = default_gains(ctrl).as_array()
+    b = stage_bounds(ctrl, "inner")
+    idx = stage_indices(ctrl, "inner")
+    g = np.tile(base, (SWARM, 1))
+    u = rng.uniform(np.log10(b.lower), np.log10(b.upper), size=(SWARM, b.dim))
+    g[1:, idx] = 10.0 ** u[1:]
+    return g
+
+
+def timed(fn, repeats: int) -> float:
+    """Median wall time of ``fn()`` over ``repeats`` calls (after one warm-up)."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+@njit(cache=True)
+def _plant_only(kind: int, x0: np.ndarray, u: np.ndarray, pp: np.ndarray, n: int,
+                n_sub: int, dt: float) -> float:
+    """n control periods of plant integration alone (held input)."""
+    x = x0.copy()
+    ws = make_workspace(x.shape[0])
+    wind = np.zeros(3)
+    for _ in range(n):
+        for _ in range(n_sub):
+            rk4_step(kind, x, u, wind, pp, dt, ws)
+    return x[2]
+
+
+@njit(cache=True)
+def _control_only(ctrl: int, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
+                  dt: float) -> float:
+    """The control law alone, on a fixed hover measurement, once per reference row."""
+    meas = np.zeros(MEAS_SIZE)
+    meas[2] = -5.0
+    cstate = np.zeros(8)
+    u = np.zeros(4)
+    acc = 0.0
+    for i in range(ref.shape[0]):
+        if ctrl == CTRL_PID:
+            pid_control(meas, ref[i], g, cs, cstate, dt, u)
+        else:
+            ibsm_control(meas, ref[i], g, cs, cstate, dt, u)
+        acc += u[0]
+    return acc
+
+
+def bench_batch(repeats: int) -> dict[str, float]:
+    rng = np.random.default_rng(0)
+    out = {}
+    for plant in ("paper", "full"):
+        for ctrl in ("pid", "ibsm"):
+            exp = make_experiment("inner", ctrl, plant)
+            for label, g in (("hand x30", np.tile(default_gains(ctrl).as_array(), (SWARM, 1))),
+                             ("random swarm", swarm_for(ctrl, rng))):
+                t = timed(lambda g=g, exp=exp: experiment_costs(exp, g), repeats)
+                rate = SWARM * exp.periods / t
+                out[f"{plant} {ctrl} {label}"] = rate
+                print(f"batch_itae {plant:5s} {ctrl:4s} {label:12s}: {rate / 1e6:6.2f} M "
+                      f"particle-steps/s  ({t * 1e3:6.1f} ms per swarm evaluation)")
+    return out
+
+
+def bench_breakdown(repeats: int) -> None:
+    exp = make_experiment("inner", "pid", "paper")
+    n = exp.periods
+    g = default_gains("pid").as_array()
+    u = np.array([exp.cs[10] * exp.cs[14], 0.0, 0.0, 0.0])
+    t_plant = timed(lambda: _plant_only(0, exp.x0, u, exp.pp, n, exp.substeps,
+                                        exp.dt_s / exp.substeps), repeats) / n
+    t_ctrl = timed(lambda: _control_only(0, g, exp.cs, exp.ref, exp.dt_s), repeats) / n
+    one = g[None, :]
+    numba.set_num_threads(1)
+    t_loop1 = timed(lambda: experiment_costs(exp, np.tile(g, (SWARM, 1))), repeats) / (SWARM * n)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    t_loopn = timed(lambda: experiment_costs(exp, np.tile(g, (SWARM, 1))), repeats) / (SWARM * n)
+    t_single = timed(lambda: experiment_costs(exp, one), repeats) / n
+    print("\nper control period, paper plant, PID (1 thread unless noted):")
+    print(f"  plant only (2 RK4 steps)      {t_plant * 1e9:7.0f} ns")
+    print(f"  control law only              {t_ctrl * 1e9:7.0f} ns")
+    print(f"  closed loop + ITAE, 1 thread  {t_loop1 * 1e9:7.0f} ns  "
+          f"(rest: measure, clamps, errors {max(0.0, t_loop1 - t_plant - t_ctrl) * 1e9:.0f} ns)")
+    print(f"  closed loop + ITAE, {numba.config.NUMBA_NUM_THREADS} threads "
+          f"{t_loopn * 1e9:7.0f} ns per particle-step "
+          f"(scaling x{t_loop1 / t_loopn:.2f})")
+    print(f"  single particle call          {t_single * 1e9:7.0f} ns (includes call overhead)")
+    b = stage_bounds("pid", "inner")
+    s = PsoSettings(swarm_size=SWARM, max_iterations=200)
+    t0 = time.perf_counter()
+    minimise(lambda x: np.sum(np.log10(x) ** 2, axis=1), b, s, np.random.default_rng(0))
+    t_pso = (time.perf_counter() - t0) / 200
+    print(f"  PSO bookkeeping per iteration {t_pso * 1e3:7.3f} ms "
+          f"(vs {t_loopn * SWARM * n * 1e3:.0f} ms of flying)")
+
+
+def bench_stage(iterations: int, runs: int) -> None:
+    print(f"\none stage, swarm {SWARM}, {iterations} iterations, no patience, 10 s at 500 Hz:")
+    for ctrl in ("pid", "ibsm"):
+        for robust in ((), ("full",)):
+            walls = []
+            for _ in range(runs):
+                s = TuneSettings(ctrl, stages=("inner",), robust_plants=robust,
+                                 pso=PsoSettings(swarm_size=SWARM, max_iterations=iterations))
+                t0 = time.perf_counter()
+                r = tune(s, date="bench")
+                walls.append(time.perf_counter() - t0)
+            wall = statistics.median(walls)
+            st = r.stages[0]
+            name = "paper only" if not robust else "paper + full (default)"
+            print(f"  {ctrl:4s} inner, {name:22s}: {wall:7.1f} s wall "
+                  f"({st.particle_steps_per_s / 1e6:.2f} M particle-steps/s, "
+                  f"ITAE {st.cost_before:.4g} -> {st.cost_after:.4g}); "
+                  f"{wall / 60.0:.2f}x the 60 s target")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--stage-iterations", type=int, default=1000)
+    p.add_argument("--stage-runs", type=int, default=1)
+    p.add_argument("--skip-stage", action="store_true")
+    a = p.parse_args()
+    bench_batch(a.repeats)
+    print(f"numba: {numba.config.NUMBA_NUM_THREADS} threads, {numba.threading_layer()} layer")
+    bench_breakdown(a.repeats)
+    if not a.skip_stage:
+        bench_stage(a.stage_iterations, a.stage_runs)
+
+
+if __name__ == "__main__":
+    main()

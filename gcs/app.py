@@ -1,0 +1,95 @@
+"""The Textual ground station: ``GcsApp(link, missions_dir)``.
+
+The app talks to the vehicle only through ``link`` (a ``gcs.link.VehicleLink``, or a
+fake with the same methods in tests). It subscribes to the link's events, which arrive
+on the link's thread, and turns each into a message posted to the widget that owns it:
+snapshots become replaceable ``Update`` messages (a 50 Hz stream never backs up the UI;
+the widgets paint at most about 12 times a second, together on the app's repaint tick),
+log lines, transfer progress and plan changes go to the log and mission panel, and
+parameter values to the parameters screen.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from textual.app import App
+from textual.binding import Binding
+
+from gcs.events import (
+    LinkEvent,
+    LogEvent,
+    ParamEvent,
+    PlanEvent,
+    SnapshotEvent,
+    TransferEvent,
+)
+from gcs.mission_plan import planned_path
+from gcs.screens.flight import FlightScreen
+from gcs.screens.params import ParamsScreen
+from gcs.widgets.log_panel import LogPanel
+from gcs.widgets.mission_panel import MissionPanel
+from gcs.widgets.status_panels import SnapshotPanel
+from gcs.widgets.track_plot import TrackPlot
+
+
+class GcsApp(App):
+    """Terminal ground station for the simulated tri-copter."""
+
+    CSS_PATH = "app.tcss"
+    TITLE = "Tri-copter GCS"
+    BINDINGS = [Binding("q", "quit", "Quit"), Binding("ctrl+c", "quit", "Quit", show=False)]
+    REPAINT_HZ = 12.0
+    """The tick that paints throttled telemetry widgets (they paint at once when idle)."""
+
+    def __init__(self, link: Any, missions_dir: str | Path = "missions",
+                 takeoff_alt_m: float = 3.0) -> None:
+        super().__init__()
+        self.link = link
+        self.missions_dir = Path(missions_dir)
+        self.flight = FlightScreen(link, self.missions_dir, takeoff_alt_m)
+        self.params_screen = ParamsScreen(link)
+        self._unsubscribe: Any = None
+        self.sub_title = getattr(link, "url", "")
+
+    def on_mount(self) -> None:
+        self.install_screen(self.params_screen, "params")
+        self.push_screen(self.flight)
+        self._unsubscribe = self.link.subscribe(self.on_link_event)
+        self.set_interval(1.0 / self.REPAINT_HZ, self._repaint)
+
+    def _repaint(self) -> None:
+        """Paint the throttled widgets' deferred updates together, in one frame."""
+        f = self.flight
+        if self.screen is not f:
+            return
+        with self.batch_update():
+            for widget in (f.link_panel, f.vehicle_panel, f.telemetry_panel, f.plot,
+                           f.mission_panel):
+                widget.repaint()
+
+    def on_unmount(self) -> None:
+        if self._unsubscribe is not None:
+            self._unsubscribe()
+            self._unsubscribe = None
+
+    def on_link_event(self, event: LinkEvent) -> None:
+        """Fan a link event out to its widgets (called on the link's thread)."""
+        f = self.flight
+        if isinstance(event, SnapshotEvent):
+            snap = event.snapshot
+            for panel in (f.link_panel, f.vehicle_panel, f.telemetry_panel):
+                panel.post_message(SnapshotPanel.Update(snap))
+            f.plot.post_message(TrackPlot.Update(snap))
+            f.mission_panel.post_message(MissionPanel.Update(snap))
+        elif isinstance(event, LogEvent):
+            f.log_panel.post_message(LogPanel.Line(event.level, event.text, event.wall_s))
+        elif isinstance(event, TransferEvent):
+            f.mission_panel.post_message(MissionPanel.Progress(event))
+        elif isinstance(event, PlanEvent):
+            f.mission_panel.post_message(MissionPanel.PlanChanged(event.plan))
+            if event.mission is not None:
+                f.plot.post_message(TrackPlot.SetPlan(planned_path(event.mission)))
+        elif isinstance(event, ParamEvent):
+            self.params_screen.post_message(ParamsScreen.ParamUpdate(event))

@@ -1,0 +1,116 @@
+"""`gcs` entry point: the terminal ground station, or a headless subcommand.
+
+    gcs [--connect URL] [--missions DIR] [--tlog FILE]   the Textual app
+    gcs upload FILE                                      upload a mission file
+    gcs download [--out FILE]                            download the vehicle's mission
+    gcs fly FILE [--controller pid|ibsm] [--json] ...    fly a mission, print metrics
+    gcs plot FILE.tlog -o FILE.png                       plot a recorded flight
+
+Mission files may be YAML, QGroundControl .plan or QGC WPL 110. Errors print one line
+and exit non-zero.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from gcs.headless import CliError, cmd_download, cmd_fly, cmd_plot, cmd_upload
+from gcs.link import DEFAULT_URL
+
+SUBCOMMANDS = ("upload", "download", "fly", "plot")
+
+
+def _connect_option(p: argparse.ArgumentParser, headless: bool = True) -> None:
+    p.add_argument("--connect", default=DEFAULT_URL, metavar="URL",
+                   help=f"MAVLink endpoint (default {DEFAULT_URL}: listen for the vehicle)")
+    if headless:
+        p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                       help="how long to wait for the vehicle's heartbeat (default 10 s)")
+    p.add_argument("--tlog", metavar="FILE", default=None,
+                   help="telemetry log to write (default: logs/gcs-DATE-TIME.tlog for fly and "
+                        "the app, none for upload/download)")
+
+
+def app_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="gcs",
+                                description="Terminal ground station for the tri-copter.",
+                                epilog="Subcommands: " + ", ".join(SUBCOMMANDS)
+                                + " (gcs SUBCOMMAND --help)")
+    _connect_option(p, headless=False)
+    p.add_argument("--missions", metavar="DIR", default="missions",
+                   help="folder of mission files (default ./missions)")
+    p.add_argument("--log-dir", metavar="DIR", default="logs",
+                   help="where the default .tlog goes (default ./logs)")
+    return p
+
+
+def sub_parser(name: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=f"gcs {name}")
+    if name == "plot":
+        p.description = "Paper-style 3-D and 2-D track plots of a recorded flight."
+        p.add_argument("tlog_file", metavar="FILE.tlog")
+        p.add_argument("-o", "--output", metavar="FILE.png", required=True)
+        return p
+    _connect_option(p)
+    if name == "upload":
+        p.description = "Upload a mission file (YAML, .plan, QGC WPL 110) to the vehicle."
+        p.add_argument("file")
+    elif name == "download":
+        p.description = "Download the vehicle's mission (YAML to stdout, or --out FILE)."
+        p.add_argument("--out", metavar="FILE", help=".yaml, .plan or .waypoints")
+    else:
+        p.description = ("Upload a mission, set the controller, arm, start, wait until "
+                         "landed and disarmed, print tracking metrics.")
+        p.add_argument("file")
+        p.add_argument("--controller", default="pid", help="pid or ibsm (default pid)")
+        p.add_argument("--plot", metavar="FILE.png", help="write paper-style plots")
+        p.add_argument("--json", action="store_true", help="print one JSON object")
+    return p
+
+
+def run_app(args: argparse.Namespace) -> int:
+    """Open the link (recording a .tlog) and run the Textual app in the foreground."""
+    from gcs.app import GcsApp
+    from gcs.link import VehicleLink
+    from gcs.tlog import default_tlog_path
+
+    missions = Path(args.missions)
+    if not missions.is_dir():
+        raise CliError(f"{missions}: no such folder (give --missions DIR)")
+    tlog = Path(args.tlog) if args.tlog else default_tlog_path(args.log_dir)
+    try:
+        link = VehicleLink(args.connect, tlog_path=tlog)
+    except (OSError, ValueError) as exc:
+        raise CliError(f"cannot open {args.connect}: {exc}") from None
+    link.start()
+    try:
+        GcsApp(link, missions).run()
+    finally:
+        link.stop()
+    print(f"telemetry log: {tlog}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run `gcs`; returns the exit code."""
+    args_list = sys.argv[1:] if argv is None else list(argv)
+    try:
+        if args_list and args_list[0] in SUBCOMMANDS:
+            name = args_list[0]
+            args = sub_parser(name).parse_args(args_list[1:])
+            handler = {"upload": cmd_upload, "download": cmd_download, "fly": cmd_fly,
+                       "plot": cmd_plot}[name]
+            return handler(args)
+        return run_app(app_parser().parse_args(args_list))
+    except CliError as exc:
+        print(f"gcs: {exc}", file=sys.stderr)
+        return exc.code
+    except KeyboardInterrupt:
+        print("gcs: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,133 @@
+"""The main screen: link, vehicle and telemetry panels, the live plot, the mission panel,
+the log and the command buttons. Key bindings run the same actions as the buttons."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import Screen
+from textual.widgets import Footer, Header
+
+from gcs.mission_plan import planned_path
+from gcs.widgets.control_bar import ControlBar
+from gcs.widgets.log_panel import LogPanel
+from gcs.widgets.mission_panel import MissionPanel
+from gcs.widgets.status_panels import LinkPanel, TelemetryPanel, VehiclePanel
+from gcs.widgets.track_plot import TrackPlot
+
+
+class FlightScreen(Screen):
+    """Everything needed to fly (see module doc). ``link`` is the app's VehicleLink."""
+
+    BINDINGS = [
+        Binding("a", "arm", "Arm"),
+        Binding("d", "disarm", "Disarm"),
+        Binding("t", "takeoff", "Takeoff"),
+        Binding("s", "start", "Start"),
+        Binding("h", "hold", "Hold"),
+        Binding("l", "land", "Land"),
+        Binding("r", "rtl", "RTL"),
+        Binding("c", "controller", "PID/IBSM"),
+        Binding("u", "upload", "Upload"),
+        Binding("g", "download", "Download"),
+        Binding("x", "clear", "Clear", show=False),
+        Binding("p", "params", "Params"),
+    ]
+
+    def __init__(self, link: Any, missions_dir: Path, takeoff_alt_m: float = 3.0) -> None:
+        super().__init__(id="flight")
+        self.link = link
+        self.takeoff_alt_m = takeoff_alt_m
+        tlog = getattr(link, "tlog_path", None)
+        self.link_panel = LinkPanel(getattr(link, "url", ""), str(tlog) if tlog else None,
+                                    id="link-panel")
+        self.vehicle_panel = VehiclePanel(id="vehicle-panel")
+        self.telemetry_panel = TelemetryPanel(id="telemetry-panel")
+        self.plot = TrackPlot(id="plot")
+        self.mission_panel = MissionPanel(Path(missions_dir), id="mission-panel")
+        self.log_panel = LogPanel(id="log")
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Horizontal(id="main"):
+            with Vertical(id="left"):
+                yield self.link_panel
+                yield self.vehicle_panel
+                yield self.telemetry_panel
+            yield self.plot
+            yield self.mission_panel
+        yield self.log_panel
+        yield ControlBar(id="controls")
+        yield Footer()
+
+    # ---- helpers -------------------------------------------------------------------
+
+    def note(self, text: str, level: str = "info") -> None:
+        self.log_panel.add(level, text)
+
+    def _send(self, label: str, call: Any, *args: Any) -> None:
+        try:
+            call(*args)
+        except ValueError as exc:
+            self.note(f"{label}: {exc}", "error")
+            return
+        self.note(f"> {label}")
+
+    # ---- actions -------------------------------------------------------------------
+
+    def action_arm(self) -> None:
+        self._send("arm", self.link.arm)
+
+    def action_disarm(self) -> None:
+        self._send("disarm", self.link.disarm)
+
+    def action_takeoff(self) -> None:
+        self._send(f"takeoff to {self.takeoff_alt_m:g} m", self.link.takeoff, self.takeoff_alt_m)
+
+    def action_start(self) -> None:
+        self.plot.clear_track()
+        self._send("start mission", self.link.start_mission)
+
+    def action_hold(self) -> None:
+        self._send("hold (LOITER)", self.link.hold)
+
+    def action_land(self) -> None:
+        self._send("land", self.link.land)
+
+    def action_rtl(self) -> None:
+        self._send("RTL", self.link.rtl)
+
+    def action_controller(self) -> None:
+        current = self.link.snapshot().ctrl_type
+        name = "pid" if current == 1 else "ibsm"
+        self._send(f"controller {name.upper()} (CTRL_TYPE)", self.link.set_controller, name)
+
+    def action_upload(self) -> None:
+        panel = self.mission_panel
+        if panel.selected_mission is None:
+            why = panel.selected_error or "no mission file selected"
+            self.note(f"not uploaded: {why}", "error")
+            return
+        mission = panel.selected_mission
+        self._send(f"upload {mission.name}", self.link.upload_mission, mission)
+
+    def action_download(self) -> None:
+        self._send("download mission", self.link.download)
+
+    def action_clear(self) -> None:
+        self._send("clear mission", self.link.clear_mission)
+
+    def action_params(self) -> None:
+        self.app.push_screen("params")
+
+    # ---- messages ------------------------------------------------------------------
+
+    def on_mission_panel_selected(self, message: MissionPanel.Selected) -> None:
+        if message.mission is not None:
+            self.plot.post_message(TrackPlot.SetPlan(planned_path(message.mission)))
+        else:
+            self.note(f"cannot use {message.path.name}: {message.error}", "error")

@@ -1,0 +1,1 @@
+"""Widgets of the ground station; each owns the Message classes it is fed with."""

@@ -1,0 +1,272 @@
+"""Fakes for the ground-station tests: a transport that hands packets to a scripted
+vehicle, and the vehicle (heartbeat, telemetry, commands, mission and parameter servers
+from ``autopilot.mavlink``). Everything runs on the test's fake time."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from autopilot.mavlink.mission_server import MissionServer
+from autopilot.mavlink.param_server import ParamServer, ParamSpec
+
+R = mavlink2
+REAL32 = R.MAV_PARAM_TYPE_REAL32
+UINT8 = R.MAV_PARAM_TYPE_UINT8
+SPECS = [
+    ParamSpec("CTRL_TYPE", UINT8, 0, 0, 1, "0 PID, 1 IBSM"),
+    ParamSpec("PID_KP_X", REAL32, 0.5, 0.0, 10.0, "x position gain"),
+    ParamSpec("PID_KD_X", REAL32, 0.2, 0.0, 10.0, "x rate gain"),
+    ParamSpec("WPNAV_SPEED", REAL32, 1.0, 0.1, 10.0, "cruise speed m/s"),
+]
+MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9}
+
+
+@dataclass
+class FakeVehicle:
+    """A scripted ArduCopter-like vehicle (sysid 1, compid 1) on fake time.
+
+    ``speedup`` maps GCS seconds to vehicle seconds. ``refuse`` maps a command id to the
+    MAV_RESULT it answers (with a STATUSTEXT saying why); ``silent`` commands get no ACK.
+    """
+
+    speedup: float = 1.0
+    custom_mode: int = 0
+    armed: bool = False
+    pos_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mission_seq: int = 0
+    refuse: dict[int, int] = field(default_factory=dict)
+    silent: set[int] = field(default_factory=set)
+    drop_every: int = 0
+    drop_param_index: int | None = None
+    alive: bool = True
+
+    def __post_init__(self) -> None:
+        self.mav = R.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.parser = R.MAVLink(None)
+        self.missions = MissionServer()
+        self.params = ParamServer(SPECS)
+        self.outbox: list[R.MAVLink_message] = []
+        self.received: list[R.MAVLink_message] = []
+        self.commands: list[R.MAVLink_message] = []
+        self.targets: list[R.MAVLink_message] = []
+        self.t0: float | None = None
+        self._next_hb = 0.0
+        self._next_pos = 0.0
+        self._sent = 0
+
+    # ---- wire ------------------------------------------------------------------------
+
+    def time_boot_ms(self, now: float) -> int:
+        return int((now - (self.t0 or 0.0)) * self.speedup * 1000)
+
+    def emit(self, msg: R.MAVLink_message) -> None:
+        """Queue ``msg`` for the GCS, packed and decoded as the wire would."""
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        self._sent += 1
+        if self.drop_every and self._sent % self.drop_every == 0:
+            return
+        if (self.drop_param_index is not None and msg.get_type() == "PARAM_VALUE"
+                and msg.param_index == self.drop_param_index):
+            self.drop_param_index = None
+            return
+        (decoded,) = self.parser.parse_buffer(buf)
+        self.outbox.append(decoded)
+
+    def deliver(self, buf: bytes, now: float) -> None:
+        """A packet from the GCS."""
+        if not self.alive:
+            return
+        for msg in self.parser.parse_buffer(buf) or []:
+            self.received.append(msg)
+            self.handle(msg, now)
+
+    # ---- behaviour -------------------------------------------------------------------
+
+    def handle(self, msg: R.MAVLink_message, now: float) -> None:
+        kind = msg.get_type()
+        for _peer, reply in self.missions.handle(msg, now, "gcs"):
+            self.emit(reply)
+        for reply in self.params.handle(msg, now):
+            self.emit(reply)
+        if kind == "COMMAND_LONG":
+            self.commands.append(msg)
+            self._command(msg, now)
+        elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+            self.targets.append(msg)
+            if self.custom_mode == MODES["GUIDED"]:
+                self.pos_ned = (msg.x, msg.y, msg.z)
+        elif kind == "MISSION_SET_CURRENT":
+            self.set_seq(msg.seq)
+
+    def _command(self, msg: R.MAVLink_message, now: float) -> None:
+        cmd = msg.command
+        if cmd in self.silent:
+            return
+        result = self.refuse.get(cmd, R.MAV_RESULT_ACCEPTED)
+        if result != R.MAV_RESULT_ACCEPTED:
+            self.emit(self.mav.statustext_encode(R.MAV_SEVERITY_CRITICAL, b"PreArm: test refusal"))
+        elif cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
+            self.armed = msg.param1 == 1.0
+        elif cmd == R.MAV_CMD_DO_SET_MODE:
+            self.custom_mode = int(msg.param2)
+        elif cmd == R.MAV_CMD_MISSION_START:
+            self.custom_mode = MODES["AUTO"]
+            self.set_seq(0)
+        elif cmd == 224:  # DO_SET_MISSION_CURRENT
+            self.set_seq(int(msg.param1))
+        elif cmd == R.MAV_CMD_NAV_LAND:
+            self.custom_mode = MODES["LAND"]
+        self.emit(self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(),
+                                              msg.get_srcComponent()))
+
+    def set_seq(self, seq: int) -> None:
+        self.mission_seq = seq
+        self.emit(self.mav.mission_current_encode(seq, len(self.missions.items), 0, 0))
+
+    def step(self, now: float) -> None:
+        """Heartbeat at 1 Hz and position at 20 Hz (vehicle time), params as due."""
+        if not self.alive:
+            return
+        if self.t0 is None:
+            self.t0 = now
+        for reply in self.params.poll(now):
+            self.emit(reply)
+        for _peer, reply in self.missions.poll(now):
+            self.emit(reply)
+        vt = (now - self.t0) * self.speedup
+        if vt >= self._next_hb:
+            self._next_hb = vt + 1.0
+            base = R.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
+                R.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+            self.emit(self.mav.heartbeat_encode(
+                R.MAV_TYPE_TRICOPTER, R.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.custom_mode,
+                R.MAV_STATE_ACTIVE if self.armed else R.MAV_STATE_STANDBY))
+        if vt >= self._next_pos:
+            self._next_pos = vt + 0.05
+            self.emit(self.mav.local_position_ned_encode(
+                self.time_boot_ms(now), *self.pos_ned, 0.0, 0.0, 0.0))
+
+
+class FakeTransport:
+    """UdpLinks' interface over an in-memory pipe to a FakeVehicle; ``now`` is set by the
+    test before each ``step`` so the vehicle sees the GCS's time."""
+
+    def __init__(self, vehicle: FakeVehicle) -> None:
+        self.vehicle = vehicle
+        self.now = 0.0
+        self.sent: list[R.MAVLink_message] = []
+        self.closed = False
+        self._peer_known = False
+        self._mav = R.MAVLink(None, srcSystem=255, srcComponent=190)
+
+    @property
+    def peers(self) -> tuple[str, ...]:
+        return ("vehicle",) if self._peer_known else ()
+
+    def receive(self) -> list[tuple[str, R.MAVLink_message]]:
+        out, self.vehicle.outbox = self.vehicle.outbox, []
+        if out:
+            self._peer_known = True
+        return [("vehicle", m) for m in out]
+
+    def send(self, peer: str, msg: R.MAVLink_message) -> bool:
+        buf = msg.pack(self._mav)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        self.sent.append(msg)
+        self.vehicle.deliver(buf, self.now)
+        return True
+
+    def broadcast(self, msg: R.MAVLink_message) -> int:
+        if not self._peer_known:
+            self.sent.append(msg)  # nobody to send to, but recorded for the tests
+            msg.pack(self._mav)
+            return 0
+        return int(self.send("vehicle", msg))
+
+    def close(self) -> None:
+        self.closed = True
+
+
+
+class FakeLink:
+    """The VehicleLink surface the app uses, recording calls; ``emit`` plays link events
+    to the app's listener as the link thread would."""
+
+    url = "udpin:127.0.0.1:14550"
+    tlog_path = None
+
+    def __init__(self) -> None:
+        from types import SimpleNamespace
+
+        from gcs.vehicle_state import Snapshot
+
+        self.calls: list[tuple] = []
+        self.listeners: list = []
+        self.table: dict = {}
+        self.params = SimpleNamespace(complete=False)
+        self._snapshot = Snapshot()
+
+    def subscribe(self, listener):
+        self.listeners.append(listener)
+        return lambda: self.listeners.remove(listener)
+
+    def emit(self, event) -> None:
+        from gcs.events import SnapshotEvent
+
+        if isinstance(event, SnapshotEvent):
+            self._snapshot = event.snapshot
+        for listener in list(self.listeners):
+            listener(event)
+
+    def snapshot(self):
+        return self._snapshot
+
+    def param_table(self) -> dict:
+        return dict(self.table)
+
+    def _call(self, *call):
+        self.calls.append(call)
+
+    def arm(self):
+        self._call("arm")
+
+    def disarm(self, force: bool = False):
+        self._call("disarm")
+
+    def takeoff(self, alt_m: float = 3.0):
+        self._call("takeoff", alt_m)
+
+    def start_mission(self):
+        self._call("start")
+
+    def hold(self):
+        self._call("hold")
+
+    def land(self):
+        self._call("land")
+
+    def rtl(self):
+        self._call("rtl")
+
+    def set_controller(self, name: str):
+        if name not in ("pid", "ibsm"):
+            raise ValueError(f"unknown controller {name!r}")
+        self._call("controller", name)
+
+    def upload_mission(self, mission):
+        self._call("upload", mission)
+
+    def download(self):
+        self._call("download")
+
+    def clear_mission(self):
+        self._call("clear")
+
+    def fetch_params(self):
+        self._call("fetch_params")
+
+    def set_param(self, name: str, value: float):
+        self._call("set_param", name, value)

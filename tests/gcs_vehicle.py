@@ -1,0 +1,53 @@
+"""A real `autopilot` vehicle process for the ground-station end-to-end tests."""
+
+from __future__ import annotations
+
+import importlib.util
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def autopilot_available() -> bool:
+    return importlib.util.find_spec("autopilot.run_cli") is not None
+
+
+needs_autopilot = pytest.mark.skipif(not autopilot_available(),
+                                     reason="the autopilot vehicle is not built yet")
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Autopilot:
+    """`autopilot --speedup N --out udpout:127.0.0.1:PORT` as a child process."""
+
+    def __init__(self, port: int, speedup: float = 20.0, log: Path | None = None) -> None:
+        self.port, self.speedup, self.log = port, speedup, log
+        self.proc: subprocess.Popen | None = None
+
+    def start(self) -> Autopilot:
+        out = open(self.log, "ab") if self.log else subprocess.DEVNULL  # noqa: SIM115
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "autopilot.cli", "--speedup", str(self.speedup),
+             "--out", f"udpout:127.0.0.1:{self.port}"],
+            cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        return self
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.proc = None

@@ -1,0 +1,469 @@
+"""The Textual ground station driven with a pilot: against a fake link, against the real
+VehicleLink over a scripted vehicle, and (when `autopilot` runs) against a real vehicle."""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import threading
+from pathlib import Path
+
+import pytest
+from rich.console import Console
+from textual import events
+from textual.widgets import DataTable, Input, Label
+
+from autopilot.interchange import load_any_mission
+from gcs.app import GcsApp
+from gcs.events import LogEvent, ParamEvent, PlanEvent, SnapshotEvent, TransferEvent
+from gcs.link import VehicleLink
+from gcs.mission_plan import build_plan
+from gcs.params import ParamEntry
+from gcs.screens.params import ParamsScreen
+from gcs.vehicle_state import Snapshot
+from gcs.widgets.braille import BrailleCanvas, Viewport
+from gcs.widgets.mission_panel import item_states
+from tests.gcs_fakes import FakeLink
+from tests.gcs_vehicle import Autopilot, autopilot_available, free_udp_port, needs_autopilot
+
+try:
+    import pytest_textual_snapshot  # noqa: F401 - provides the snap_compare fixture
+except ImportError:
+    HAVE_SNAPSHOTS = False
+else:
+    HAVE_SNAPSHOTS = True
+needs_snapshots = pytest.mark.skipif(not HAVE_SNAPSHOTS,
+                                     reason="pytest-textual-snapshot is not installed")
+
+MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+SIZE = (170, 48)
+REAL32 = 9
+CHARS = {"enter": "\r", "escape": "\x1b", "tab": "\t"}
+
+
+def text_of(widget) -> str:
+    """What a Static-like widget shows, as plain text."""
+    content = widget.content
+    if isinstance(content, str):
+        return content
+    console = Console(width=200, file=io.StringIO(), color_system=None)
+    with console.capture() as capture:
+        console.print(content)
+    return capture.get()
+
+
+def table_column(table: DataTable, column: str) -> list[str]:
+    return [str(table.get_cell(row, column)) for row in table.rows]
+
+
+@pytest.fixture
+def link() -> FakeLink:
+    return FakeLink()
+
+
+def connected(**kw) -> Snapshot:
+    base = dict(connected=True, ever_connected=True, heartbeat_age_s=0.2, sysid=1, compid=1,
+                msg_rate_hz=180.0, mode="STABILIZE", custom_mode=0, ctrl_type=0,
+                landed_state="ON_GROUND", system_status="STANDBY", vehicle_time_s=10.0,
+                pos_ned=(0.0, 0.0, 0.0), vel_ned=(0.0, 0.0, 0.0))
+    base.update(kw)
+    return Snapshot(**base)
+
+
+async def test_shows_link_and_vehicle_state(link):
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        assert "WAITING" in text_of(app.flight.link_panel)
+        link.emit(SnapshotEvent(connected(mode="AUTO", armed=True, landed_state="IN_AIR",
+                                          pos_ned=(1.0, 2.0, -3.0), servo_us=(1500, 1510,
+                                                                             1490, 1600))))
+        await pilot.pause(0.1)
+        assert "CONNECTED" in text_of(app.flight.link_panel)
+        vehicle = text_of(app.flight.vehicle_panel)
+        assert "AUTO" in vehicle and "ARMED" in vehicle and "in air" in vehicle
+        assert "PID" in vehicle
+        telemetry = text_of(app.flight.telemetry_panel)
+        assert "1.00" in telemetry and "3.00" in telemetry and "1500 1510 1490" in telemetry
+
+
+async def test_lost_link_is_shown_and_clears(link):
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        link.emit(SnapshotEvent(connected()))
+        await pilot.pause(0.05)
+        link.emit(SnapshotEvent(connected(connected=False, heartbeat_age_s=2.4)))
+        await pilot.pause(0.1)
+        panel = app.flight.link_panel
+        assert "LOST" in text_of(panel) and "2.4 s ago" in text_of(panel)
+        assert panel.has_class("lost")
+        link.emit(SnapshotEvent(connected()))
+        await pilot.pause(0.1)
+        assert "CONNECTED" in text_of(panel) and not panel.has_class("lost")
+
+
+async def test_keys_and_buttons_send_commands(link):
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        link.emit(SnapshotEvent(connected(ctrl_type=0)))
+        await pilot.pause(0.05)
+        for key in "adtshlrc":
+            await pilot.press(key)
+        await pilot.click("#btn-arm")
+        await pilot.pause(0.05)
+        assert link.calls == [("arm",), ("disarm",), ("takeoff", 3.0), ("start",), ("hold",),
+                              ("land",), ("rtl",), ("controller", "ibsm"), ("arm",)]
+        assert "> controller IBSM (CTRL_TYPE)" in app.flight.log_panel.texts
+
+
+async def test_refused_command_and_statustext_in_log(link):
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        link.emit(LogEvent("error", "vehicle: PreArm: vehicle not at rest", 0.0))
+        link.emit(LogEvent("error", "arm: refused (FAILED)", 0.0))
+        await pilot.pause(0.1)
+        assert app.flight.log_panel.texts[-2:] == ["vehicle: PreArm: vehicle not at rest",
+                                                   "arm: refused (FAILED)"]
+
+
+async def test_broken_mission_file_is_not_uploaded(link, tmp_path):
+    (tmp_path / "a_good.yaml").write_text((MISSIONS / "square.yaml").read_text())
+    (tmp_path / "b_bad.yaml").write_text(
+        "name: bad\nitems:\n  - takeoff: {z: 5}\n  - waypoint: {x: 1, y: 2, zz: 5}\n")
+    app = GcsApp(link, tmp_path)
+    async with app.run_test(size=SIZE) as pilot:
+        panel = app.flight.mission_panel
+        assert panel.selected_mission is not None and panel.selected_mission.name == "square"
+        assert len(panel.query_one(DataTable).rows) == 6
+        panel.query_one("#mission-files").highlighted = 1
+        await pilot.pause(0.05)
+        status = text_of(panel.query_one("#mission-status", Label))
+        assert "b_bad.yaml: item 2 (waypoint): key 'zz' is not allowed" in status
+        assert panel.selected_mission is None and len(panel.query_one(DataTable).rows) == 0
+        await pilot.press("u")
+        await pilot.pause(0.05)
+        assert link.calls == []
+        assert app.flight.log_panel.texts[-1].startswith("not uploaded: ")
+
+
+async def test_upload_progress_and_items_marked(link):
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        panel = app.flight.mission_panel
+        names = [p.name for p in panel.files]
+        panel.query_one("#mission-files").highlighted = names.index("square.yaml")
+        await pilot.pause(0.05)
+        await pilot.press("u")
+        (call,) = link.calls
+        assert call[0] == "upload" and call[1].name == "square"
+        plan = build_plan(call[1])
+        n = len(plan.items)
+        link.emit(TransferEvent("upload", 3, n))
+        await pilot.pause(0.05)
+        assert "upload: 3/7" in text_of(panel.query_one("#mission-status", Label))
+        link.emit(TransferEvent("upload", n, n, finished=True))
+        link.emit(PlanEvent(plan, plan.mission))
+        await pilot.pause(0.05)
+        assert "upload done (7 items)" in text_of(panel.query_one("#mission-status", Label))
+        # flying the third waypoint (file item 4 = seq 4), seqs 1-3 reached
+        link.emit(SnapshotEvent(connected(mode="AUTO", armed=True, mission_seq=4,
+                                          reached=frozenset({1, 2, 3}))))
+        await pilot.pause(0.1)
+        states = table_column(panel.query_one(DataTable), "state")
+        assert states == ["✓", "✓", "✓", "▶", "", ""]
+        link.emit(SnapshotEvent(connected(mode="LAND", armed=False, mission_seq=6,
+                                          reached=frozenset(range(1, 7)))))
+        await pilot.pause(0.1)
+        assert table_column(panel.query_one(DataTable), "state") == ["✓"] * 6
+
+
+async def test_snapshot_flood_is_coalesced(link):
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        def flood() -> None:
+            for k in range(3000):
+                link.emit(SnapshotEvent(connected(vehicle_time_s=float(k),
+                                                  pos_ned=(k * 1e-3, 0.0, -1.0))))
+
+        thread = threading.Thread(target=flood)
+        thread.start()
+        thread.join()
+        await pilot.pause(0.3)
+        panel = app.flight.telemetry_panel
+        assert panel.snapshot.vehicle_time_s == 2999.0
+        assert panel.updates < 1500  # stale updates were dropped, not all handled
+        assert "2999.0 s" in text_of(panel)
+
+
+async def test_parameters_screen_validates_and_shows_echo(link):
+    link.table = {
+        "CTRL_TYPE": ParamEntry("CTRL_TYPE", 0.0, 2, 0),
+        "PID_KP_X": ParamEntry("PID_KP_X", 0.5, REAL32, 1),
+        "PID_KD_X": ParamEntry("PID_KD_X", 0.2, REAL32, 2),
+    }
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("p")
+        await pilot.pause(0.05)
+        screen = app.screen
+        assert isinstance(screen, ParamsScreen) and ("fetch_params",) in link.calls
+        table = screen.query_one(DataTable)
+        assert table_column(table, "name") == ["CTRL_TYPE", "PID_KP_X", "PID_KD_X"]
+        link.emit(ParamEvent(ParamEntry("WIND_SPD", 0.0, REAL32, 3), 4))
+        await pilot.pause(0.05)
+        assert len(table.rows) == 4
+        await pilot.click("#param-filter")
+        await pilot.press("K", "P")
+        await pilot.pause(0.05)
+        assert table_column(table, "name") == ["PID_KP_X"]
+        table.focus()
+        await pilot.press("enter")
+        await pilot.pause(0.05)
+        value = screen.query_one("#param-value", Input)
+        assert value.value == "0.5" and value.has_focus
+        value.value = "abc"
+        await pilot.press("enter")
+        await pilot.pause(0.05)
+        assert "not sent: 'abc' is not a number" in screen.status_text
+        assert not any(c[0] == "set_param" for c in link.calls)
+        value.value = "0.8"
+        value.focus()
+        await pilot.press("enter")
+        await pilot.pause(0.05)
+        assert link.calls[-1] == ("set_param", "PID_KP_X", 0.8)
+        assert "waiting for the echo" in screen.status_text
+        link.emit(ParamEvent(ParamEntry("PID_KP_X", 0.8, REAL32, 1), 4, echo=True))
+        await pilot.pause(0.05)
+        assert "PID_KP_X = 0.8 (echoed by the vehicle)" in screen.status_text
+        assert table_column(table, "value") == ["0.8"]
+        await pilot.press("escape")
+        await pilot.pause(0.05)
+        assert app.screen is app.flight
+
+
+async def test_integer_parameter_rejects_fraction(link):
+    link.table = {"CTRL_TYPE": ParamEntry("CTRL_TYPE", 0.0, 2, 0)}
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("p")
+        await pilot.pause(0.05)
+        screen = app.screen
+        screen.query_one(DataTable).focus()
+        await pilot.press("enter")
+        screen.query_one("#param-value", Input).value = "0.5"
+        await pilot.press("enter")
+        await pilot.pause(0.05)
+        assert "CTRL_TYPE is an integer parameter" in screen.status_text
+
+
+def test_planned_mission_file_loads():
+    assert load_any_mission(MISSIONS / "square.yaml").name == "square"
+
+
+def test_braille_canvas_dots_lines_and_layers():
+    c = BrailleCanvas(2, 1)
+    assert (c.width, c.height) == (4, 4)
+    c.dot(0, 0, "a")
+    c.dot(1, 3, "a")
+    c.dot(9, 9, "a")  # outside: ignored
+    assert c.char_at(0, 0) == chr(0x2800 + 0x01 + 0x80) and c.char_at(1, 0) == " "
+    c.line(0, 0, 3, 3, "b")
+    (row,) = c.lines()
+    assert row.plain == chr(0x2800 + 0x01 + 0x80 + 0x10) + chr(0x2800 + 0x04 + 0x80)
+    assert [str(span.style) for span in row.spans] == ["b"]  # the top layer's style wins
+    c.clear("b")
+    assert c.lines()[0].plain == chr(0x2800 + 0x81) + " "
+
+
+def test_viewport_keeps_metres_square():
+    v = Viewport.fit([0.0, 10.0], [0.0, 1.0], 100, 40, margin=0.0, equal=True)
+    assert (v.x1 - v.x0) / 99 == pytest.approx((v.y1 - v.y0) / 39)
+    assert v.to_dot(v.x0, v.y1) == (0, 0) and v.to_dot(v.x1, v.y0) == (99, 39)
+
+
+def test_item_states_map_vehicle_seqs_to_file_items():
+    plan = build_plan(load_any_mission(MISSIONS / "figure_eight_pid.yaml"))
+    # seq 0 speed, 1 takeoff, 2 transit + 3 hold (file item 2: the curve), 4 land
+    flying = connected(armed=True, mission_seq=3, reached=frozenset({0, 1, 2}))
+    assert item_states(plan, flying) == {0: "✓", 1: "▶"}  # the curve is not done yet
+    after = connected(armed=True, mission_seq=4, reached=frozenset({0, 1, 2}))
+    assert item_states(plan, after) == {0: "✓", 1: "✓", 2: "▶"}
+    assert item_states(plan, connected(mission_seq=0)) == {}
+    assert item_states(None, flying) == {}
+
+
+# ---- against a real `autopilot --speedup 20` process ---------------------------------
+
+
+async def press(app, pilot, *keys: str) -> None:
+    """Key presses as the terminal driver delivers them. (``pilot.press`` waits for the
+    process to go idle, up to 2 s a key; the link thread at 2000 msg/s never lets it.)"""
+    for key in keys:
+        app.post_message(events.Key(key, key if len(key) == 1 else CHARS.get(key)))
+        await pilot.pause(0.01)
+
+
+async def wait_for(pilot, predicate, timeout_s: float) -> bool:
+    """Let the app run until ``predicate()`` holds (True) or ``timeout_s`` passes."""
+    loop_time = asyncio.get_running_loop().time
+    end = loop_time() + timeout_s
+    while loop_time() < end:
+        if predicate():
+            return True
+        await pilot.pause(0.05)
+    return predicate()
+
+
+@pytest.fixture(scope="module")
+def vehicle_port(tmp_path_factory):
+    if not autopilot_available():
+        pytest.skip("the autopilot vehicle is not built yet")
+    port = free_udp_port()
+    ap = Autopilot(port, log=tmp_path_factory.mktemp("ap") / "autopilot.log").start()
+    yield port
+    ap.stop()
+
+
+@pytest.fixture
+def real_link(vehicle_port, tmp_path):
+    link = VehicleLink(f"udpin:127.0.0.1:{vehicle_port}", tlog_path=tmp_path / "app.tlog")
+    link.start()
+    yield link
+    link.stop()
+
+
+@pytest.mark.slow
+@needs_autopilot
+async def test_real_vehicle_square_flown_to_completion(real_link):
+    app = GcsApp(real_link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        f = app.flight
+        assert await wait_for(pilot, lambda: "CONNECTED" in text_of(f.link_panel), 5.0)
+        assert await wait_for(pilot, lambda: f.vehicle_panel.snapshot.mode != "-", 3.0)
+        assert f.vehicle_panel.snapshot.mode in text_of(f.vehicle_panel)
+        panel = f.mission_panel
+        panel.query_one("#mission-files").highlighted = [p.name for p in panel.files].index(
+            "square.yaml")
+        await pilot.pause(0.05)
+        await press(app, pilot, "u")
+        status = panel.query_one("#mission-status", Label)
+        assert await wait_for(pilot, lambda: "upload done" in text_of(status), 5.0)
+        # The vehicle disarms itself 10 s (vehicle time: 0.5 s here) after arming on the
+        # ground without a takeoff, so start right after arming.
+        await press(app, pilot, "a", "s")
+        table = panel.query_one(DataTable)
+        assert await wait_for(pilot, lambda: f.vehicle_panel.snapshot.armed, 3.0), \
+            "\n".join(f.log_panel.texts)
+        assert await wait_for(pilot, lambda: "▶" in table_column(table, "state"), 5.0)
+
+        def finished() -> bool:
+            snap = f.vehicle_panel.snapshot
+            return not snap.armed and table_column(table, "state") == ["✓"] * 6
+
+        assert await wait_for(pilot, finished, 30.0), table_column(table, "state")
+        assert any("Mission complete" in t for t in f.log_panel.texts)
+        assert len(f.plot.track) > 20
+
+
+@pytest.mark.slow
+@needs_autopilot
+async def test_real_vehicle_parameter_change_shows_echo(real_link):
+    app = GcsApp(real_link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        assert await wait_for(pilot, lambda: real_link.fresh_snapshot().connected, 5.0)
+        await press(app, pilot, "p")
+        screen = app.screen
+        assert isinstance(screen, ParamsScreen)
+        assert await wait_for(pilot, lambda: "PID_X_KP" in screen.entries, 5.0)
+        old = screen.entries["PID_X_KP"].value
+        new = round(old + 0.25, 2)
+        screen.query_one("#param-filter", Input).value = "PID_X_KP"
+        await pilot.pause(0.05)
+        table = screen.query_one(DataTable)
+        assert table_column(table, "name") == ["PID_X_KP"]
+        table.focus()
+        await press(app, pilot, "enter")
+        value = screen.query_one("#param-value", Input)
+        assert await wait_for(pilot, lambda: value.has_focus and value.value == f"{old:g}", 3.0)
+        value.value = str(new)
+        await press(app, pilot, "enter")
+        assert await wait_for(pilot, lambda: "echoed by the vehicle" in screen.status_text, 5.0), \
+            screen.status_text
+        assert f"PID_X_KP = {new:g}" in screen.status_text
+        assert table_column(table, "value") == [f"{new:g}"]
+        assert real_link.param_table()["PID_X_KP"].value == pytest.approx(new)
+        real_link.set_param("PID_X_KP", old).wait(3.0)
+
+
+@pytest.mark.slow
+@needs_autopilot
+async def test_real_vehicle_lost_and_regained(tmp_path):
+    port = free_udp_port()
+    ap = Autopilot(port, log=tmp_path / "autopilot.log").start()
+    link = VehicleLink(f"udpin:127.0.0.1:{port}", tlog_path=tmp_path / "lost.tlog")
+    link.start()
+    try:
+        app = GcsApp(link, MISSIONS)
+        async with app.run_test(size=SIZE) as pilot:
+            panel = app.flight.link_panel
+            assert await wait_for(pilot, lambda: "CONNECTED" in text_of(panel), 5.0)
+            ap.stop()
+            loop_time = asyncio.get_running_loop().time
+            t0 = loop_time()
+            assert await wait_for(pilot, lambda: "LOST" in text_of(panel), 3.0)
+            assert loop_time() - t0 < 3.0 and panel.has_class("lost")
+            ap.start()
+            assert await wait_for(pilot, lambda: "CONNECTED" in text_of(panel), 5.0)
+            assert not panel.has_class("lost")
+            assert any("link lost" in t for t in app.flight.log_panel.texts)
+    finally:
+        ap.stop()
+        link.stop()
+
+
+# ---- snapshots (pytest-textual-snapshot) ----------------------------------------------
+
+
+def _square_flight(link: FakeLink) -> None:
+    corners = [(0.0, 0.0), (5.0, 0.0), (5.0, 5.0), (0.0, 5.0)]
+    k = 0
+    for (n0, e0), (n1, e1) in zip(corners, corners[1:], strict=False):
+        for s in range(20):
+            f = s / 20
+            pos = (n0 + f * (n1 - n0), e0 + f * (e1 - e0), -5.0)
+            link.emit(SnapshotEvent(connected(
+                mode="AUTO", armed=True, landed_state="IN_AIR", system_status="ACTIVE",
+                vehicle_time_s=10.0 + 0.5 * k, pos_ned=pos, vel_ned=(0.5, 0.5, 0.0),
+                attitude_deg=(1.5, -2.0, 0.0), target_ned=(pos[0] + 0.05, pos[1], -5.0),
+                servo_us=(1650, 1648, 1655, 1620), battery_v=11.9, battery_pct=80,
+                mission_seq=4, reached=frozenset({1, 2, 3}))))
+            k += 1
+
+
+@needs_snapshots
+def test_snapshot_main_screen(snap_compare):
+    link = FakeLink()
+    app = GcsApp(link, MISSIONS)
+
+    async def run_before(pilot) -> None:
+        panel = app.flight.mission_panel
+        panel.query_one("#mission-files").highlighted = [p.name for p in panel.files].index(
+            "square.yaml")
+        await pilot.pause(0.05)
+        plan = build_plan(panel.selected_mission)
+        link.emit(PlanEvent(plan, plan.mission))
+        link.emit(TransferEvent("upload", 7, 7, finished=True))
+        _square_flight(link)
+        await pilot.pause(0.3)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=run_before)
+
+
+@needs_snapshots
+def test_snapshot_parameters_screen(snap_compare):
+    link = FakeLink()
+    link.params.complete = True
+    link.table = {name: ParamEntry(name, value, REAL32, i) for i, (name, value) in enumerate(
+        [("PID_X_KP", 4.0), ("PID_X_KI", 0.5), ("PID_X_KD", 3.5), ("IBSM_X_LAM", 1.44)])}
+    link.table["CTRL_TYPE"] = ParamEntry("CTRL_TYPE", 1.0, 2, 4)
+    app = GcsApp(link, MISSIONS)
+    assert snap_compare(app, terminal_size=SIZE, press=["p"])

@@ -1,0 +1,208 @@
+"""Third-party clients fly the real `autopilot` process: MAVSDK (4.x) and MAVProxy.
+
+Each test is skipped, with the reason, when its client is not installed
+(``pip install -e '.[interop]'``).  The vehicle runs on free loopback ports
+(``--out udpout:127.0.0.1:PORT``) so that tests never meet a vehicle on the default ports.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import importlib.util
+import math
+import os
+import queue
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from autopilot.geo import global_to_local, local_to_global
+from autopilot.interchange import write_wpl
+from autopilot.mavlink.mission_codec import mission_to_mav_items
+from autopilot.mission_file import load_mission
+from autopilot.mission_items import Home
+
+pytestmark = pytest.mark.interop
+ROOT = Path(__file__).resolve().parent.parent
+HOME = Home()
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_autopilot(*outs: int, speedup: float = 10.0) -> subprocess.Popen:
+    args = [sys.executable, "-m", "autopilot.cli", "--speedup", str(speedup)]
+    for port in outs:
+        args += ["--out", f"udpout:127.0.0.1:{port}"]
+    return subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def stop(proc: subprocess.Popen) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def _mavsdk_or_skip():
+    if importlib.util.find_spec("mavsdk") is None:
+        pytest.skip("MAVSDK-Python is not installed (pip install -e '.[interop]')")
+    try:
+        import mavsdk.asyncio  # noqa: F401  (the 4.x native binding)
+    except ImportError:
+        pytest.skip("needs MAVSDK-Python 4.x (the native binding with mavsdk.asyncio)")
+
+
+async def test_mavsdk_uploads_arms_flies_and_finishes_a_mission():
+    _mavsdk_or_skip()
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+    port = free_udp_port()
+    proc = start_autopilot(port)
+    try:
+        config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        async with Mavsdk(config) as sdk:
+            await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+            system = await sdk.first_autopilot(timeout_s=60.0)
+            assert system is not None, "MAVSDK found no autopilot"
+            mission, action = MissionAsync(system), ActionAsync(system)
+            telemetry = TelemetryAsync(system)
+            points = [(0.0, 0.0, 3.0), (4.0, 0.0, 3.0), (4.0, 4.0, 3.0), (0.0, 4.0, 3.0)]
+            items = []
+            for n, e, alt in points:
+                lat, lon = local_to_global(n, e, HOME)
+                items.append(MissionItem(latitude_deg=lat, longitude_deg=lon,
+                                         relative_altitude_m=alt, speed_m_s=1.0,
+                                         is_fly_through=False, acceptance_radius_m=0.3))
+            await mission.upload_mission(MissionPlan(items))
+            await mission.set_return_to_launch_after_mission(False)
+            await action.arm()
+            await mission.start_mission()
+            track = []
+            end = time.monotonic() + 60.0
+            finished = False
+            while time.monotonic() < end and not finished:
+                finished = await mission.is_mission_finished()
+                pos = await telemetry.position()
+                if math.isfinite(pos.latitude_deg):  # NaN until the first position
+                    track.append(global_to_local(pos.latitude_deg, pos.longitude_deg, HOME)
+                                 + (pos.relative_altitude_m,))
+                await asyncio.sleep(0.05)
+            assert finished, "is_mission_finished() never became true"
+            progress = await mission.mission_progress()
+            assert progress.current == progress.total == len(items)
+            pos = await telemetry.position()
+            n, e = global_to_local(pos.latitude_deg, pos.longitude_deg, HOME)
+            assert math.dist((n, e, pos.relative_altitude_m), points[-1]) < 0.35
+            # the track passed every waypoint
+            for p in points[1:]:
+                assert min(math.dist(q, p) for q in track) < 0.6, p
+            assert await telemetry.armed()
+    finally:
+        assert stop(proc) == 0
+
+
+class MavProxy:
+    """mavproxy.py on a pipe: commands in, output lines out."""
+
+    def __init__(self, port: int, workdir: Path) -> None:
+        exe = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
+        env = dict(os.environ, MAVLINK20="1")
+        self.proc = subprocess.Popen(
+            [sys.executable, exe, f"--master=udpin:127.0.0.1:{port}", "--no-state",
+             "--default-modules=wp,mode,param,cmdlong,arm,misc", "--mav20"],
+            cwd=workdir, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True)
+        self.lines: queue.Queue[str] = queue.Queue()
+        self.seen: list[str] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.put(line.rstrip())
+
+    def send(self, command: str) -> None:
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+
+    def expect(self, text: str, timeout: float = 30.0) -> str:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                line = self.lines.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            self.seen.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"MAVProxy never printed {text!r}; output:\n" +
+                             "\n".join(self.seen[-40:]))
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+
+
+def test_mavproxy_loads_lists_a_wpl_file_and_sets_a_mode(tmp_path):
+    if importlib.util.find_spec("MAVProxy") is None:
+        pytest.skip("MAVProxy is not installed (pip install -e '.[interop]')")
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink import mavutil
+
+    items = mission_to_mav_items(load_mission(ROOT / "missions" / "square.yaml"), HOME,
+                                 with_home_item=True)
+    wpl = tmp_path / "square.waypoints"
+    write_wpl(wpl, items, HOME)
+    mp_port, check_port = free_udp_port(), free_udp_port()
+    check = mavutil.mavlink_connection(f"udpin:127.0.0.1:{check_port}", source_system=254,
+                                       dialect="ardupilotmega")
+    proc = start_autopilot(mp_port, check_port, speedup=1.0)
+    mp = MavProxy(mp_port, tmp_path)
+    try:
+        mp.expect("online system 1", 60.0)
+        mp.expect("parameters", 30.0)  # "Received N parameters": the list protocol works
+        mp.send(f"wp load {wpl}")
+        mp.expect(f"Loaded {len(items)} waypoints")
+        mp.expect("MISSION_ACK: TYPE_MISSION: ACCEPTED")
+        mp.send("wp list")
+        mp.expect(f"Requesting {len(items)} waypoints")
+        listed = []
+        while len(listed) < len(items):
+            line = mp.expect(" auto=1")
+            listed.append(line.split())
+        commands = [int(parts[0]) for parts in listed]
+        assert commands == [it.command for it in items]
+        for parts, it in zip(listed[1:], items[1:], strict=True):
+            assert int(parts[1]) == it.frame
+            assert float(parts[4]) == pytest.approx(it.z, abs=1e-4)
+        mp.send("mode GUIDED")
+        mp.expect("Mode GUIDED")
+        hb = check.recv_match(type="HEARTBEAT", blocking=True, timeout=5,
+                              condition="HEARTBEAT.custom_mode == 4")
+        assert hb is not None and hb.custom_mode == 4
+    finally:
+        mp.close()
+        check.close()
+        assert stop(proc) == 0

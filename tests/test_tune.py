@@ -1,0 +1,208 @@
+"""Two-stage PSO tuning: step experiments, ITAE agreement, determinism, CLIs, gains files."""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autopilot.control.gains import Gains, default_gains, load_gains_file
+from autopilot.flight import Flight
+from autopilot.fly import fly_mission
+from autopilot.mission_file import load_mission
+from autopilot.tuning import step_response_cli, tune_cli
+from autopilot.tuning.itae import itae_per_channel
+from autopilot.tuning.pso import PsoSettings
+from autopilot.tuning.step_tests import (
+    expand,
+    experiment_costs,
+    experiment_per_channel,
+    fly_step,
+    make_experiment,
+    stage_cost_fn,
+    stage_indices,
+    step_errors,
+)
+from autopilot.tuning.tune import TuneSettings, default_bounds, hand_gains, stage_bounds, tune
+
+MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+SHORT = PsoSettings(swarm_size=10, max_iterations=20)
+
+
+def total_itae(gains: Gains, plant: str = "paper") -> float:
+    """Eq. 40 over six channels, each from the stage that scores it (step-response total)."""
+    return sum(experiment_per_channel(make_experiment(s, gains.controller, plant), gains)[0]
+               for s in ("inner", "outer"))
+
+
+@pytest.fixture(scope="module", params=["pid", "ibsm"])
+def short_run(request):
+    ctrl = request.param
+    return ctrl, tune(TuneSettings(ctrl, pso=SHORT, seed=3, robust_plants=("full",)),
+                      date="test")
+
+
+def test_tuned_gains_beat_hand_gains(short_run):
+    ctrl, result = short_run
+    hand = hand_gains(ctrl)
+    inner, outer = result.stages
+    assert inner.cost_after < inner.cost_before
+    assert outer.cost_after < outer.cost_before
+    assert inner.iterations == outer.iterations == 20
+    for plant in ("paper", "full"):
+        assert total_itae(result.gains, plant) < total_itae(hand, plant)
+    # only the stages' channels moved, and everything stays inside the search box
+    tuned, start = result.gains.as_array(), hand.as_array()
+    moved = np.flatnonzero(tuned != start)
+    searched = np.concatenate([stage_indices(ctrl, s) for s in ("inner", "outer")])
+    assert set(moved) <= set(searched)
+    for s in ("inner", "outer"):
+        b = stage_bounds(ctrl, s)
+        assert b.contains(tuned[stage_indices(ctrl, s)])
+
+
+def test_tuning_header_records_the_run(short_run):
+    ctrl, result = short_run
+    h = result.gains.tuning
+    assert h["method"] == "pso" and h["controller"] == ctrl and h["plant"] == "paper"
+    assert h["seed"] == 3 and h["date"] == "test" and h["robust_plants"] == ["full"]
+    assert h["pso"]["swarm_size"] == 10 and h["pso"]["max_iterations"] == 20
+    assert h["stages"]["inner"]["iterations"] == 20
+    assert h["stages"]["outer"]["stop_reason"] == "max_iterations"
+    assert h["stages"]["inner"]["cost_after"] < h["stages"]["inner"]["cost_before"]
+    assert h["particle_steps_per_s"] > 0
+    assert h["steps"]["alt_step_m"] == 1.0
+
+
+def test_same_seed_same_result_other_seed_differs():
+    s = PsoSettings(swarm_size=4, max_iterations=3)
+    a = tune(TuneSettings("pid", pso=s, seed=7, stages=("inner",)))
+    b = tune(TuneSettings("pid", pso=s, seed=7, stages=("inner",)))
+    c = tune(TuneSettings("pid", pso=s, seed=8, stages=("inner",)))
+    assert a.gains == b.gains
+    assert a.stages[0].cost_after == b.stages[0].cost_after
+    assert a.gains != c.gains
+
+
+@pytest.mark.parametrize("plant", ["paper", "full"])
+@pytest.mark.parametrize("ctrl", ["pid", "ibsm"])
+@pytest.mark.parametrize("stage", ["inner", "outer"])
+def test_kernel_itae_matches_itae_py_on_logged_run(plant, ctrl, stage):
+    exp = make_experiment(stage, ctrl, plant)
+    gains = default_gains(ctrl)
+    t, log = fly_step(exp, gains)
+    assert len(t) == exp.periods
+    err = step_errors(exp, log)
+    # the kernel's grid: t = 0 (state before the first step, weight 0), then dt, 2 dt, ...
+    per_py = itae_per_channel(np.concatenate(([0.0], t)), np.vstack((np.zeros(6), err)))
+    cost, per_kernel = experiment_per_channel(exp, gains)
+    np.testing.assert_allclose(per_kernel, per_py, rtol=1e-9, atol=1e-12)
+    assert cost == pytest.approx(float(exp.weights @ per_py), rel=1e-9)
+    # batch_itae over a swarm: each row equals its own single run
+    swarm = np.vstack((gains.as_array(), 0.7 * gains.as_array()))
+    batch = experiment_costs(exp, swarm)
+    assert batch[0] == pytest.approx(cost, rel=1e-12)
+    single = experiment_per_channel(exp, Gains.from_vector(ctrl, swarm[1]))[0]
+    assert batch[1] == pytest.approx(single, rel=1e-12)
+    assert batch[0] != batch[1]
+
+
+def test_stage_cost_maps_sub_vector_and_pickles():
+    hand = default_gains("ibsm")
+    fn = stage_cost_fn("outer", "ibsm", hand)
+    idx = stage_indices("ibsm", "outer")
+    assert list(idx) == list(range(8))  # x and y: 4 terms each, first in the 24-vector
+    sub = np.vstack((hand.as_array()[idx], 2.0 * hand.as_array()[idx]))
+    full = expand(sub, hand.as_array(), idx)
+    np.testing.assert_array_equal(full[1, 8:], hand.as_array()[8:])
+    exp = make_experiment("outer", "ibsm")
+    np.testing.assert_allclose(fn(sub), experiment_costs(exp, full))
+    again = pickle.loads(pickle.dumps(fn))
+    np.testing.assert_array_equal(again(sub), fn(sub))
+
+
+def test_non_finite_runs_get_the_finite_penalty():
+    exp = make_experiment("inner", "pid")
+    good = default_gains("pid").as_array()
+    bad = good.copy()
+    bad[9] = np.nan  # roll kp: the control law's command turns non-finite
+    costs = experiment_costs(exp, np.vstack((good, bad)))
+    assert costs[1] == exp.penalty and np.isfinite(costs[1])
+    assert costs[0] < 10.0
+
+
+def test_default_bounds_contain_the_hand_and_shipped_gains():
+    for ctrl, hand in ((c, g(c)) for c in ("pid", "ibsm") for g in (hand_gains, default_gains)):
+        for s in ("inner", "outer"):
+            assert stage_bounds(ctrl, s).contains(hand.as_array()[stage_indices(ctrl, s)])
+    assert default_bounds("pid", "roll", "kp") == default_bounds("pid", "pitch", "kp")
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--controller", "foo"], "unknown controller 'foo'"),
+    (["--controller", "pid", "--swarm", "0"], "--swarm must be >= 1"),
+    (["--controller", "pid", "--iterations", "0"], "--iterations must be >= 1"),
+    (["--controller", "pid", "--stage", "middle"], "unknown stage 'middle'"),
+    (["--controller", "pid", "--bound", "roll.kp=50:5"], "inverted"),
+    (["--controller", "pid", "--bound", "roll.lambda=1:5"], "unknown gain 'roll.lambda'"),
+    (["--controller", "pid", "--bound", "roll.kp"], "expected CH.TERM=LO:HI"),
+    (["--controller", "pid", "--patience", "0"], "--patience must be >= 1"),
+    (["--controller", "pid", "--plant", "moon"], "unknown plant 'moon'"),
+    (["--swarm", "3"], "required: --controller"),
+])
+def test_tune_cli_bad_options_exit_2(argv, words, capsys):
+    assert tune_cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert words in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_step_response_cli_bad_options_exit_2(capsys, tmp_path):
+    assert step_response_cli.main(["--controller", "lqr"]) == 2
+    assert "unknown controller 'lqr'" in capsys.readouterr().err
+    assert step_response_cli.main(["--gains", str(tmp_path / "none.yaml")]) == 2
+    assert "no such gains file" in capsys.readouterr().err
+
+
+def test_tune_cli_writes_gains_that_fly_a_mission(tmp_path, capsys):
+    out = tmp_path / "pid.yaml"
+    rc = tune_cli.main(["--controller", "pid", "--swarm", "4", "--iterations", "3",
+                        "--patience", "2", "--seed", "1", "--quiet", "--json",
+                        "--out", str(out)])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc["cost_after"]) == {"inner", "outer"}
+    assert doc["iterations_run"] == sum(s["iterations"] for s in doc["stages"].values())
+    assert doc["particle_steps_per_s"] > 0
+    for stage in ("inner", "outer"):
+        assert doc["cost_after"][stage] <= doc["cost_before"][stage]
+    gains = load_gains_file(out)
+    assert set(gains) == {"pid"} and gains["pid"].tuning["method"] == "pso"
+    flight = Flight(plant="paper", controller="pid", gains=dict(gains))
+    rec = fly_mission(load_mission(MISSIONS / "point_to_point.yaml"), flight)
+    assert rec.completed
+    assert rec.metrics()["max_error_m"] < 0.5
+
+
+def test_step_response_cli_table_json_and_plot(tmp_path, capsys):
+    png = tmp_path / "steps.png"
+    assert step_response_cli.main(["--plot", str(png)]) == 0
+    text = capsys.readouterr().out
+    assert "total" in text and "pid" in text and "ibsm" in text
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+    assert step_response_cli.main(["--controller", "pid", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    pid = doc["controllers"]["pid"]
+    assert set(pid["itae"]) == {"x", "y", "z", "roll", "pitch", "yaw"}
+    assert pid["total"] == pytest.approx(total_itae(default_gains("pid")), rel=1e-9)
+
+
+def test_workers_give_the_same_result_as_in_process():
+    s = PsoSettings(swarm_size=6, max_iterations=3)
+    one = tune(TuneSettings("ibsm", pso=s, seed=2, stages=("outer",), workers=1))
+    two = tune(TuneSettings("ibsm", pso=s, seed=2, stages=("outer",), workers=2))
+    assert one.gains == two.gains
+    assert two.gains.tuning["workers"] == 2
