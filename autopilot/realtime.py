@@ -13,7 +13,10 @@ This is the only place of the vehicle that reads the wall clock.  Each pass of t
 
 A pass that finds the simulation more than ``max_catchup_s`` (wall) behind drops the
 backlog instead of racing to catch up: simulated time then falls behind the wall clock
-(counted in ``stats.resyncs``).  The wall clock and sleep are injectable for tests.
+(counted in ``stats.resyncs``, the simulated seconds given up in ``stats.dropped_sim_s``).
+A pass that finds it behind by more than two pass intervals (``late_after_s``: the loop
+did not keep its pace, because a pass took too long or the process was not scheduled) is
+counted in ``stats.late_passes``.  The wall clock and sleep are injectable for tests.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ class LoopStats:
     resyncs: int = 0
     dropped_sim_s: float = 0.0
     max_behind_s: float = 0.0
+    late_passes: int = 0
     sent: int = 0
     received: int = 0
     handler_errors: int = 0
@@ -95,6 +99,11 @@ class RealtimeLoop:
             return self._wall0 + (sim_next - self._sim0) / self.speedup
         return self._wall0 + (math.floor((now - self._wall0) / self.tick_s) + 1) * self.tick_s
 
+    def late_after_s(self) -> float:
+        """Wall lag (s) beyond which a pass is late: two pass intervals (tick or slot)."""
+        slot_s = min(MAX_SLICE_S, self.protocol.min_stream_interval_s())
+        return 2.0 * max(self.tick_s, slot_s / self.speedup)
+
     def run_pass(self) -> None:
         """One pass: advance simulated time, then receive and answer."""
         if self._wall0 is None:
@@ -110,6 +119,8 @@ class RealtimeLoop:
         dt = v.flight.dt_s
         behind = target_s - v.t_s
         self.stats.max_behind_s = max(self.stats.max_behind_s, behind / self.speedup)
+        if behind / self.speedup > self.late_after_s():
+            self.stats.late_passes += 1
         limit = self.max_catchup_s * self.speedup
         if behind > limit:  # too far behind: drop the backlog
             self.stats.resyncs += 1
@@ -132,20 +143,18 @@ class RealtimeLoop:
     def receive(self) -> None:
         """Hand every pending message to the protocol at the vehicle's time.
 
-        A message whose handling raises is reported on stderr and dropped: one bad
-        message must not stop the vehicle.
+        A message whose handling (or the encoding of its replies) raises is reported on
+        stderr and dropped: one bad message must not stop the vehicle.
         """
         for peer, msg in self.links.receive():
             self.stats.received += 1
             try:
-                out = self.protocol.handle(msg, self.vehicle.t_s, peer,
-                                           self.links.trusted(msg))
+                self.send(self.protocol.handle(msg, self.vehicle.t_s, peer,
+                                               self.links.trusted(msg)))
             except Exception as exc:  # noqa: BLE001  (a server loop keeps serving)
                 self.stats.handler_errors += 1
                 print(f"autopilot: dropped {msg.get_type()} from {peer}: {exc!r}",
                       file=sys.stderr, flush=True)
-                continue
-            self.send(out)
 
     def send(self, out: Outgoing) -> None:
         """Send each (destination, message): BROADCAST to every peer, else to the peer."""

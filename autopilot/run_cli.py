@@ -16,14 +16,13 @@ Link timeouts: the GCS-heartbeat failsafe (FS_GCS_TIMEOUT), the guided-target ti
 (simulated time / speedup) by default, since peers send on the wall clock;
 ``--link-timeouts sim`` makes them plain simulated time.
 
-Signing: ``--signing-key-file FILE`` holds the 32-byte key, as raw bytes, as 64 hex
-digits, or as a passphrase (its SHA-256 is the key, as MAVProxy's ``signing setup``).
+Signing: ``--signing-key-file FILE`` holds one line, 64 hex digits (the 32-byte key) or
+a passphrase (its SHA-256 is the key, as MAVProxy's ``signing setup``).
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import signal
 import sys
 import time
@@ -32,6 +31,7 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
+from autopilot.mavlink.signing_key import SigningKeyError, load_signing_key
 from autopilot.mission_items import Home
 from autopilot.options import OptionError, add_sim_options, flight_from_args
 
@@ -88,22 +88,11 @@ def parse_home(text: str) -> Home:
 
 
 def read_signing_key(path: str) -> bytes:
-    """The 32-byte signing key stored in ``path`` (see the module docstring)."""
+    """The 32-byte signing key of a key file (``autopilot.mavlink.signing_key``)."""
     try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise OptionError(f"--signing-key-file: cannot read {path}: {exc.strerror}") from None
-    if len(data) == 32:
-        return data
-    text = data.decode("utf-8", errors="replace").strip()
-    if len(text) == 64:
-        try:
-            return bytes.fromhex(text)
-        except ValueError:
-            pass
-    if not text:
-        raise OptionError(f"--signing-key-file: {path} is empty")
-    return hashlib.sha256(text.encode("utf-8")).digest()
+        return load_signing_key(path)
+    except SigningKeyError as exc:
+        raise OptionError(f"--signing-key-file: {exc}") from None
 
 
 def given_params(argv: list[str]) -> set[str]:
@@ -145,11 +134,20 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         signal.signal(signal.SIGTERM, old)
         app.links.close()
-    wall = time.monotonic() - wall0
-    st = app.loop.stats
-    print(f"autopilot: stopped at {app.vehicle.t_s:.1f} s simulated after {wall:.1f} s wall "
-          f"({st.resyncs} resyncs)", file=sys.stderr, flush=True)
+    print(exit_summary(app, time.monotonic() - wall0), file=sys.stderr, flush=True)
     return 0
+
+
+def exit_summary(app: App, wall_s: float) -> str:
+    """The line printed on exit: simulated and wall time, pacing and link counters."""
+    st, ln = app.loop.stats, app.links.stats
+    return (f"autopilot: stopped at {app.vehicle.t_s:.1f} s simulated after {wall_s:.1f} s "
+            f"wall ({st.resyncs} resyncs, {st.dropped_sim_s:.1f} s dropped, "
+            f"{st.late_passes} late passes of {st.passes}, max lag {st.max_behind_s:.3f} s; "
+            f"link: {ln.messages_received} messages in, {ln.parse_errors} parse errors, "
+            f"{ln.unknown_messages} unknown, {ln.bad_signatures} bad signatures, "
+            f"{ln.unsigned_received} unsigned, {ln.send_errors} send errors; "
+            f"{st.handler_errors} handler errors)")
 
 
 @dataclass

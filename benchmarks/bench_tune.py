@@ -1,14 +1,14 @@
 """Throughput of the tuner: batch_itae particle-steps/s and the wall time of one PSO stage.
 
     .venv/bin/python benchmarks/bench_tune.py [--repeats 5] [--stage-iterations 1000]
-                                              [--stage-runs 1] [--skip-stage]
+                                              [--stage-runs 1] [--skip-stage] [--robust]
 
 A *particle-step* is one control period (2 ms, two RK4 plant steps) of one particle.
 Prints: batch_itae on the paper plant for PID and IBSM, swarm 30, 10 s step test (inner
 stage), median of ``--repeats``; the same on the full plant; a breakdown per control
 period (plant RK4, control law, ITAE bookkeeping, thread scaling, PSO overhead); and the
 wall time of one paper-configuration stage (30 particles, ``--stage-iterations``, no
-patience, paper plant only and with the default full-plant robustness term).
+patience, paper plant only; ``--robust`` adds the default full-plant robustness term).
 Target: 60 s per stage.
 """
 
@@ -30,6 +30,7 @@ from autopilot.tuning.pso import PsoSettings, minimise
 from autopilot.tuning.step_tests import experiment_costs, make_experiment, stage_indices
 from autopilot.tuning.tune import TuneSettings, stage_bounds, tune
 from sim.integrate import make_workspace, rk4_step
+from sim.params import SimParams
 
 SWARM = 30
 
@@ -134,12 +135,22 @@ def bench_breakdown(repeats: int) -> None:
     t_pso = (time.perf_counter() - t0) / 200
     print(f"  PSO bookkeeping per iteration {t_pso * 1e3:7.3f} ms "
           f"(vs {t_loopn * SWARM * n * 1e3:.0f} ms of flying)")
+    # what-if: one RK4 step per control period (plant_dt_s = control_dt_s = 2 ms)
+    coarse = make_experiment("inner", "pid", "paper", SimParams(plant_dt_s=0.002))
+    swarm = np.tile(g, (SWARM, 1))
+    t_coarse = timed(lambda: experiment_costs(coarse, swarm), repeats) / (SWARM * n)
+    c_fine = experiment_costs(exp, g[None, :])[0]
+    c_coarse = experiment_costs(coarse, g[None, :])[0]
+    print(f"  what-if plant_dt_s = 2 ms (1 RK4 step per period): {t_coarse * 1e9:.0f} ns per "
+          f"particle-step, x{t_loopn / t_coarse:.2f}; shipped-gain ITAE changes by "
+          f"{abs(c_coarse / c_fine - 1):.1e} (relative)")
 
 
-def bench_stage(iterations: int, runs: int) -> None:
+def bench_stage(iterations: int, runs: int, with_robust: bool) -> None:
     print(f"\none stage, swarm {SWARM}, {iterations} iterations, no patience, 10 s at 500 Hz:")
+    variants: tuple[tuple[str, ...], ...] = ((), ("full",)) if with_robust else ((),)
     for ctrl in ("pid", "ibsm"):
-        for robust in ((), ("full",)):
+        for robust in variants:
             walls = []
             for _ in range(runs):
                 s = TuneSettings(ctrl, stages=("inner",), robust_plants=robust,
@@ -162,12 +173,14 @@ def main() -> None:
     p.add_argument("--stage-iterations", type=int, default=1000)
     p.add_argument("--stage-runs", type=int, default=1)
     p.add_argument("--skip-stage", action="store_true")
+    p.add_argument("--robust", action="store_true",
+                   help="also time the stage with the default full-plant robustness term")
     a = p.parse_args()
     bench_batch(a.repeats)
     print(f"numba: {numba.config.NUMBA_NUM_THREADS} threads, {numba.threading_layer()} layer")
     bench_breakdown(a.repeats)
     if not a.skip_stage:
-        bench_stage(a.stage_iterations, a.stage_runs)
+        bench_stage(a.stage_iterations, a.stage_runs, a.robust)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,9 @@
     gcs fly FILE [--controller pid|ibsm] [--json] ...    fly a mission, print metrics
     gcs plot FILE.tlog -o FILE.png                       plot a recorded flight
 
-Mission files may be YAML, QGroundControl .plan or QGC WPL 110. Errors print one line
-and exit non-zero.
+Mission files may be YAML, QGroundControl .plan or QGC WPL 110. ``--signing-key-file
+FILE`` (app and every link subcommand) signs the link with the vehicle's key. Errors print
+one line and exit non-zero.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from gcs.headless import CliError, cmd_download, cmd_fly, cmd_plot, cmd_upload
+from gcs.headless import CliError, cmd_download, cmd_fly, cmd_plot, cmd_upload, signing_key
 from gcs.link import DEFAULT_URL
 
 SUBCOMMANDS = ("upload", "download", "fly", "plot")
@@ -28,6 +29,9 @@ def _connect_option(p: argparse.ArgumentParser, headless: bool = True) -> None:
     if headless:
         p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
                        help="how long to wait for the vehicle's heartbeat (default 10 s)")
+    p.add_argument("--signing-key-file", metavar="FILE", default=None,
+                   help="MAVLink 2 signing key, the vehicle's (one line: 64 hex digits or a "
+                        "passphrase, whose SHA-256 is the key)")
     p.add_argument("--tlog", metavar="FILE", default=None,
                    help="telemetry log to write (default: logs/gcs-DATE-TIME.tlog for fly and "
                         "the app, none for upload/download)")
@@ -79,9 +83,10 @@ def run_app(args: argparse.Namespace) -> int:
     missions = Path(args.missions)
     if not missions.is_dir():
         raise CliError(f"{missions}: no such folder (give --missions DIR)")
+    key = signing_key(args)
     tlog = Path(args.tlog) if args.tlog else default_tlog_path(args.log_dir)
     try:
-        link = VehicleLink(args.connect, tlog_path=tlog)
+        link = VehicleLink(args.connect, tlog_path=tlog, signing_key=key)
     except (OSError, ValueError) as exc:
         raise CliError(f"cannot open {args.connect}: {exc}") from None
     link.start()

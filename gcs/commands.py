@@ -6,6 +6,13 @@ broadcast); ``poll(now_s)`` resends after ``timeout_s`` with ``confirmation`` co
 (MAVLink command protocol) and gives up after ``attempts``. ``MAV_RESULT_IN_PROGRESS``
 keeps a command open without resending. One command per id is open at a time: a new one
 supersedes the old, which ends with an error. Times are the caller's clock, s.
+
+Retry policy (``RETRY_TIMEOUT_S``, ``ATTEMPTS``; ``gcs.params`` uses it for parameter
+sets too): every 0.5 s, 10 attempts, so 5 s of silence before giving up.  An attempt
+fails when the command or its ACK is lost, with q = 1 - (1 - p)^2 for a loss p each way
+(0.36 at 20 %): 3 attempts would lose 1 command in 21 at 20 % loss, 10 lose 1 in 27 000
+(1 in 800 at 30 %).  Resending is safe: the vehicle answers a retransmission (same
+fields, higher confirmation) with its first result without running it again.
 """
 
 from __future__ import annotations
@@ -20,6 +27,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 Message = mavlink2.MAVLink_message
 ACCEPTED = mavlink2.MAV_RESULT_ACCEPTED
 IN_PROGRESS = mavlink2.MAV_RESULT_IN_PROGRESS
+RETRY_TIMEOUT_S = 0.5
+ATTEMPTS = 10
 
 
 def result_name(result: int) -> str:
@@ -79,8 +88,9 @@ class _Open:
 class Commands:
     """Open commands by id (see module doc). ``sysid``/``compid`` are ours."""
 
-    def __init__(self, sysid: int = 255, compid: int = 190, timeout_s: float = 1.0,
-                 attempts: int = 3, progress_timeout_s: float = 10.0) -> None:
+    def __init__(self, sysid: int = 255, compid: int = 190,
+                 timeout_s: float = RETRY_TIMEOUT_S, attempts: int = ATTEMPTS,
+                 progress_timeout_s: float = 10.0) -> None:
         self.timeout_s = timeout_s
         self.attempts = attempts
         self.progress_timeout_s = progress_timeout_s

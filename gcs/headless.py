@@ -15,6 +15,7 @@ from pathlib import Path
 
 from autopilot.fly import default_time_limit
 from autopilot.interchange import load_any_mission, write_plan, write_wpl
+from autopilot.mavlink.signing_key import SigningKeyError, load_signing_key
 from autopilot.mission_file import MissionFileError, dump_mission
 from autopilot.mission_items import Home, Mission
 from gcs.flight_log import FlightTrack, flight_metrics, load_tlog_track
@@ -45,18 +46,36 @@ def load_mission_file(path: str) -> Mission:
         raise CliError(str(exc)) from None
 
 
-def open_link(url: str, tlog: str | Path | None,
-              timeout_s: float = CONNECT_TIMEOUT_S) -> VehicleLink:
-    """A started link that has heard the vehicle's heartbeat (CliError otherwise)."""
+def signing_key(args) -> bytes | None:  # noqa: ANN001 - argparse.Namespace
+    """The key of ``--signing-key-file`` (None without it); CliError for a bad file."""
+    path = getattr(args, "signing_key_file", None)
+    if path is None:
+        return None
     try:
-        link = VehicleLink(url, tlog_path=tlog)
+        return load_signing_key(path)
+    except SigningKeyError as exc:
+        raise CliError(f"--signing-key-file: {exc}") from None
+
+
+def open_link(url: str, tlog: str | Path | None,
+              timeout_s: float = CONNECT_TIMEOUT_S, key: bytes | None = None) -> VehicleLink:
+    """A started link that has heard the vehicle's heartbeat (CliError otherwise).
+
+    ``key``: the MAVLink 2 signing key (``signing_key(args)``), None for no signing.
+    """
+    try:
+        link = VehicleLink(url, tlog_path=tlog, signing_key=key)
     except (OSError, ValueError) as exc:
         raise CliError(f"cannot open {url}: {exc}") from None
     link.start()
     if not link.wait_connected(timeout_s):
+        stats = link.link_stats
         link.stop()
+        bad = stats.bad_signatures if stats is not None else 0
+        hint = (f"; {bad} messages had a bad signature: is the key the vehicle's?" if bad
+                else "")
         raise CliError(f"no vehicle heartbeat on {url} within {timeout_s:g} s "
-                       "(is `autopilot` running and sending there?)")
+                       f"(is `autopilot` running and sending there?){hint}")
     link.wait_until(lambda: link.clock_estimate.measured, 2.0)  # its --speedup, for pacing
     return link
 
@@ -80,7 +99,7 @@ def _must(link: VehicleLink, handle, what: str) -> None:  # noqa: ANN001 - a han
 
 def cmd_upload(args) -> int:  # noqa: ANN001 - argparse.Namespace
     mission = load_mission_file(args.file)
-    link = open_link(args.connect, args.tlog, args.connect_timeout)
+    link = open_link(args.connect, args.tlog, args.connect_timeout, signing_key(args))
     try:
         count = _upload(link, mission)
     finally:
@@ -94,7 +113,7 @@ def cmd_upload(args) -> int:  # noqa: ANN001 - argparse.Namespace
 
 
 def cmd_download(args) -> int:  # noqa: ANN001
-    link = open_link(args.connect, args.tlog, args.connect_timeout)
+    link = open_link(args.connect, args.tlog, args.connect_timeout, signing_key(args))
     try:
         handle = link.download()
         if not handle.wait(TRANSFER_TIMEOUT_S) or not handle.ok:
@@ -166,7 +185,7 @@ def cmd_fly(args) -> int:  # noqa: ANN001
     if args.controller not in ("pid", "ibsm"):
         raise CliError(f"unknown controller '{args.controller}' (choose pid or ibsm)")
     tlog = Path(args.tlog) if args.tlog else default_tlog_path("logs")
-    link = open_link(args.connect, tlog, args.connect_timeout)
+    link = open_link(args.connect, tlog, args.connect_timeout, signing_key(args))
     try:
         if link.state.armed:
             raise CliError("the vehicle is armed: land and disarm it first")

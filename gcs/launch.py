@@ -2,9 +2,11 @@
 background (its output goes to ``logs/autopilot-DATE-TIME.log``), runs the ground
 station in the foreground connected to it, and stops the vehicle when the GCS exits.
 
-    tricopter-sim [--speedup N] [--port P] [--missions DIR] [-- AUTOPILOT OPTIONS]
+    tricopter-sim [--speedup N] [--port P] [--missions DIR] [--signing-key-file FILE]
+                  [-- AUTOPILOT OPTIONS]
 
 Options after ``--`` go to the vehicle (e.g. ``-- --controller ibsm --wind-m-s 2``).
+``--signing-key-file`` gives the same MAVLink 2 signing key to the vehicle and the GCS.
 """
 
 from __future__ import annotations
@@ -64,6 +66,20 @@ def stop(proc: subprocess.Popen, timeout_s: float = 3.0) -> None:
         proc.wait()
 
 
+def _wait_for_banner(proc: subprocess.Popen, log_path: Path, timeout_s: float = 60.0
+                     ) -> None:
+    """Wait until the vehicle has printed its start line (or exited, or ``timeout_s``).
+
+    The first run on a new machine compiles the numba kernels, which takes a while; the
+    ground station starts once the vehicle is up.
+    """
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end and proc.poll() is None:
+        if log_path.exists() and "autopilot:" in log_path.read_text(errors="replace"):
+            return
+        time.sleep(0.05)
+
+
 def main(argv: list[str] | None = None) -> int:
     args_list = sys.argv[1:] if argv is None else list(argv)
     extra: list[str] = []
@@ -77,10 +93,24 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"UDP port between vehicle and GCS (default {DEFAULT_PORT} or a free one)")
     p.add_argument("--missions", default="missions", help="mission folder (default ./missions)")
     p.add_argument("--log-dir", default="logs", help="vehicle log and .tlog folder")
+    p.add_argument("--signing-key-file", metavar="FILE", default=None,
+                   help="MAVLink 2 signing key for both the vehicle and the GCS (one line: "
+                        "64 hex digits or a passphrase)")
     args = p.parse_args(args_list)
     if not args.speedup > 0:
         print("tricopter-sim: --speedup must be > 0", file=sys.stderr)
         return 2
+    signing: list[str] = []
+    if args.signing_key_file is not None:
+        from autopilot.mavlink.signing_key import SigningKeyError, load_signing_key
+
+        try:
+            load_signing_key(args.signing_key_file)  # one clear error before starting
+        except SigningKeyError as exc:
+            print(f"tricopter-sim: --signing-key-file: {exc}", file=sys.stderr)
+            return 2
+        signing = ["--signing-key-file", str(Path(args.signing_key_file).resolve())]
+        extra = [*signing, *extra]
     port = pick_port(args.port)
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     log_path = Path(args.log_dir) / f"autopilot-{stamp}.log"
@@ -88,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     for sig in (signal.SIGTERM, signal.SIGHUP):  # so the vehicle is stopped then too
         signal.signal(sig, lambda signum, _frame: sys.exit(128 + signum))
     try:
-        time.sleep(0.5)
+        _wait_for_banner(proc, log_path)
         if proc.poll() is not None:
             tail = log_path.read_text(errors="replace").strip().splitlines()[-5:]
             print(f"tricopter-sim: the vehicle exited at once (code {proc.returncode}):",
@@ -97,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         from gcs.cli import main as gcs_main
 
         return gcs_main(["--connect", f"udpin:127.0.0.1:{port}", "--missions", args.missions,
-                         "--log-dir", args.log_dir])
+                         "--log-dir", args.log_dir, *signing])
     finally:
         stop(proc)
         print(f"vehicle stopped (its log: {log_path})")

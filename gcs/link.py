@@ -2,7 +2,9 @@
 commands.
 
 It owns the transport (``autopilot.mavlink.transport.UdpLinks``, default
-``udpin:127.0.0.1:14550``: it listens and learns the vehicle as its peer), sends its own
+``udpin:127.0.0.1:14550``: it listens and learns the vehicle as its peer; with
+``signing_key``, 32 bytes, everything it sends is MAVLink 2 signed and badly signed or
+replayed messages are dropped, counted in ``link_stats.bad_signatures``), sends its own
 HEARTBEAT (MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID) at 1 Hz of wall time, as every ground
 station does (the vehicle counts its link timeouts in wall seconds), tracks the vehicle
 (``gcs.vehicle_state``), transfers missions (``gcs.mission_transfer``), runs commands with
@@ -32,7 +34,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.mavlink.mission_codec import MissionCodecError, mav_items_to_mission
 from autopilot.mavlink.transport import UdpLinks
 from autopilot.mission_items import Home
-from gcs.commands import CommandHandle, Commands
+from gcs.commands import RETRY_TIMEOUT_S, CommandHandle, Commands
 from gcs.events import (
     LinkEvent,
     LogEvent,
@@ -88,11 +90,12 @@ class VehicleLink:
         snapshot_hz: float = 25.0,
         stream_rate_hz: float = 20.0,
         stream_lead_s: float = 0.0,
-        command_timeout_s: float = 1.0,
+        command_timeout_s: float = RETRY_TIMEOUT_S,
         frame: str = "local",
         clock: Callable[[], float] = time.monotonic,
         wall_clock: Callable[[], float] = time.time,
         idle_s: float = 0.002,
+        signing_key: bytes | None = None,
     ) -> None:
         self.url = url
         self.sysid, self.compid = sysid, compid
@@ -102,8 +105,9 @@ class VehicleLink:
         self._clock, self._wall = clock, wall_clock
         self._idle_s = idle_s
         self._snapshot_period_s = 1.0 / snapshot_hz
+        self.signing = signing_key is not None
         self._transport = transport if transport is not None else UdpLinks(
-            [url], sysid=sysid, compid=compid)
+            [url], sysid=sysid, compid=compid, signing_key=signing_key)
         self._tlog = TlogWriter(tlog_path) if tlog_path is not None else None
         self._mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.state = VehicleState(heartbeat_timeout_s=heartbeat_timeout_s)
@@ -138,6 +142,11 @@ class VehicleLink:
     @property
     def tlog_path(self) -> Path | None:
         return self._tlog.path if self._tlog is not None else None
+
+    @property
+    def link_stats(self) -> Any:
+        """The transport's traffic counters (``LinkStats``), None for a fake transport."""
+        return getattr(self._transport, "stats", None)
 
     @property
     def running(self) -> bool:

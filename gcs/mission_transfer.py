@@ -4,6 +4,8 @@
 message, ``handle(msg, now_s)`` reacts to one decoded vehicle message, ``poll(now_s)`` resends
 on timeout.  Each returns the messages to send to the vehicle.  ``done`` is True once the
 transfer has ended, successfully (``error`` None) or not (``error`` says why).  Times in s.
+Retries: every ``RETRY_INTERVAL_S``, at most ``MAX_RETRIES`` per item, the vehicle's policy
+(see ``autopilot.mavlink.mission_server``: it survives 30 % loss each way).
 """
 
 from __future__ import annotations
@@ -13,7 +15,13 @@ from dataclasses import replace
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mavlink.items import MavItem
-from autopilot.mavlink.mission_server import MISSION, decode_item, item_to_message
+from autopilot.mavlink.mission_server import (
+    MAX_RETRIES,
+    MISSION,
+    RETRY_INTERVAL_S,
+    decode_item,
+    item_to_message,
+)
 
 Message = mavlink2.MAVLink_message
 ACCEPTED = mavlink2.MAV_MISSION_ACCEPTED
@@ -86,8 +94,8 @@ class MissionUpload(_Transfer):
         target_sysid: int,
         target_compid: int,
         now_s: float,
-        timeout_s: float = 1.5,
-        max_retries: int = 5,
+        timeout_s: float = RETRY_INTERVAL_S,
+        max_retries: int = MAX_RETRIES,
         sysid: int = 255,
         compid: int = 190,
     ) -> None:
@@ -133,8 +141,8 @@ class MissionDownload(_Transfer):
         target_sysid: int,
         target_compid: int,
         now_s: float,
-        timeout_s: float = 1.5,
-        max_retries: int = 5,
+        timeout_s: float = RETRY_INTERVAL_S,
+        max_retries: int = MAX_RETRIES,
         sysid: int = 255,
         compid: int = 190,
     ) -> None:

@@ -6,7 +6,8 @@ stalls for ``quiet_s`` the missing indices are asked for one by one with
 PARAM_REQUEST_READ (up to ``attempts`` rounds). ``set`` sends PARAM_SET and waits for the
 echo: the PARAM_VALUE of that name. An echo equal to the requested value (as float32)
 means accepted; another value means the vehicle kept its own (refused), which a
-PARAM_ERROR may also say. No echo within ``timeout_s`` resends, up to ``attempts``.
+PARAM_ERROR may also say. No echo within ``timeout_s`` resends, up to ``attempts``
+(the command retry policy of ``gcs.commands``: 0.5 s, 10 attempts).
 Values use C-cast encoding (integers travel as plain floats, as ArduPilot does).
 """
 
@@ -19,6 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from gcs.commands import ATTEMPTS, RETRY_TIMEOUT_S
 
 Message = mavlink2.MAVLink_message
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
@@ -117,8 +120,9 @@ class _Set:
 class ParamClient:
     """The GCS's copy of the vehicle's parameters (see module doc)."""
 
-    def __init__(self, sysid: int = 255, compid: int = 190, timeout_s: float = 1.0,
-                 attempts: int = 3, quiet_s: float = 1.0, reads_per_poll: int = 10) -> None:
+    def __init__(self, sysid: int = 255, compid: int = 190,
+                 timeout_s: float = RETRY_TIMEOUT_S, attempts: int = ATTEMPTS,
+                 quiet_s: float = 1.0, reads_per_poll: int = 10) -> None:
         self.timeout_s = timeout_s
         self.attempts = attempts
         self.quiet_s = quiet_s

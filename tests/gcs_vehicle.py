@@ -28,17 +28,19 @@ def free_udp_port() -> int:
 
 
 class Autopilot:
-    """`autopilot --speedup N --out udpout:127.0.0.1:PORT` as a child process."""
+    """`autopilot --speedup N --out udpout:127.0.0.1:PORT [EXTRA...]` as a child process."""
 
-    def __init__(self, port: int, speedup: float = 20.0, log: Path | None = None) -> None:
+    def __init__(self, port: int, speedup: float = 20.0, log: Path | None = None,
+                 extra: tuple[str, ...] = ()) -> None:
         self.port, self.speedup, self.log = port, speedup, log
+        self.extra = tuple(extra)
         self.proc: subprocess.Popen | None = None
 
     def start(self) -> Autopilot:
         out = open(self.log, "ab") if self.log else subprocess.DEVNULL  # noqa: SIM115
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "autopilot.cli", "--speedup", str(self.speedup),
-             "--out", f"udpout:127.0.0.1:{self.port}"],
+             "--out", f"udpout:127.0.0.1:{self.port}", *self.extra],
             cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         return self
 

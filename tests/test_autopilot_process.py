@@ -40,19 +40,27 @@ def free_udp_port() -> int:
 
 
 class Vehicle:
-    """A running autopilot process and a pymavlink connection to it."""
+    """A running autopilot process and a pymavlink connection to it.
 
-    def __init__(self, tmp_path: Path, *extra: str) -> None:
+    Its stderr goes to ``tmp_path / "autopilot.err"`` (``stderr_text()``), so that a
+    chatty process never blocks on a full pipe.
+    """
+
+    def __init__(self, tmp_path: Path, *extra: str, speedup: float = SPEEDUP) -> None:
         self.port = free_udp_port()
+        self.speedup = speedup
         self.params_file = tmp_path / "params.yaml"
+        self.stderr_path = tmp_path / "autopilot.err"
         env = dict(os.environ, MAVLINK20="1", PYTHONUNBUFFERED="1")
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{self.port}",
                                                source_system=255, source_component=190,
                                                dialect="ardupilotmega")
+        err = self.stderr_path.open("w")
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "autopilot.cli", "--speedup", str(SPEEDUP), "--out",
+            [sys.executable, "-m", "autopilot.cli", "--speedup", str(speedup), "--out",
              f"udpout:127.0.0.1:{self.port}", "--params", str(self.params_file), *extra],
-            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=err, text=True)
+        err.close()  # the child has its own copy
         self.texts: list[str] = []
         self.reached: list[int] = []
         self.last: dict[str, object] = {}
@@ -83,7 +91,7 @@ class Vehicle:
             msg = self.recv(0.2)
             if msg is not None and msg.get_type() in kinds and cond(msg):
                 return msg
-            assert self.proc.poll() is None, self.proc.stderr.read()
+            assert self.proc.poll() is None, self.stderr_text()
         raise AssertionError(f"no {kinds} within {timeout} s")
 
     def sim_s(self) -> float:
@@ -92,7 +100,7 @@ class Vehicle:
     def wait_sim(self, seconds: float) -> None:
         """Let ``seconds`` of simulated time pass, reading telemetry meanwhile."""
         end = self.sim_s() + seconds
-        self.wait("LOCAL_POSITION_NED", seconds / SPEEDUP * 3 + 5,
+        self.wait("LOCAL_POSITION_NED", seconds / self.speedup * 3 + 5,
                   lambda m: m.time_boot_ms / 1000.0 >= end)
 
     # -- sending --------------------------------------------------------------------
@@ -136,6 +144,9 @@ class Vehicle:
         self.conn.mav.param_set_send(1, 1, name.encode(), value,
                                      mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
         return self.wait("PARAM_VALUE", 5.0, lambda m: m.param_id == name).param_value
+
+    def stderr_text(self) -> str:
+        return self.stderr_path.read_text() if self.stderr_path.exists() else ""
 
     def stop(self) -> int:
         if self.proc.poll() is None:

@@ -128,13 +128,13 @@ def test_command_accepted_refused_and_unanswered(rig):
     assert takeoff.param7 == 4.0
     rig.vehicle.silent.add(R.MAV_CMD_NAV_RETURN_TO_LAUNCH)
     h = rig.link.rtl()
-    rig.run(2.5)
+    rig.run(4.5)  # 10 attempts 0.5 s apart (gcs.commands' retry policy)
     assert not h.done
     rig.run(1.0)
-    assert h.done and "no answer" in h.message
+    assert h.done and "no answer" in h.message and "(10 tries)" in h.message
     tries = [c.confirmation for c in rig.vehicle.commands
              if c.command == R.MAV_CMD_NAV_RETURN_TO_LAUNCH]
-    assert tries == [0, 1, 2]
+    assert tries == list(range(10))
 
 
 def test_set_mode_by_name_and_hold(rig):

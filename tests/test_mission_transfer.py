@@ -226,16 +226,17 @@ def run(link: LossyLink, server: MissionServer, transfer, now: float, step: floa
 @pytest.mark.parametrize("seed", range(20))
 def test_300_items_survive_a_lossy_duplicating_reordering_link(seed):
     # 30 % loss both ways makes each request/item round trip fail about half the time, so
-    # the spec's 5 retries would abandon ~1 item in 60; the retry budget is raised here.
+    # the spec's usual 5 retries would abandon ~1 item in 57; the defaults (32 retries per
+    # item, every 0.25 s: see autopilot.mavlink.mission_server) are made for this.
     items = mission(300)
-    server = MissionServer(item_timeout_s=1.5, max_retries=20)
+    server = MissionServer()
     link = LossyLink(seed, loss=0.3, dup=0.1)
-    up = MissionUpload(items, 1, 1, now_s=0.0, max_retries=20)
+    up = MissionUpload(items, 1, 1, now_s=0.0)
     now = run(link, server, up, 0.0)
     assert up.error is None and up.progress == (300, 300)
     assert server.items == tuple(items)
 
-    dl = MissionDownload(1, 1, now_s=now, max_retries=20)
+    dl = MissionDownload(1, 1, now_s=now)
     run(link, server, dl, now)
     assert dl.error is None and dl.items == items
 

@@ -110,3 +110,16 @@ def test_messages_are_answered_to_their_peer_at_the_vehicles_time():
     ((peer, ack),) = [(p, m) for p, m in links.sent if m.get_type() == "COMMAND_ACK"]
     assert peer == "peer-a" and ack.result == mavlink2.MAV_RESULT_ACCEPTED
     assert vehicle.armed
+
+
+def test_passes_that_lose_the_pace_are_counted_late():
+    loop, _links, clock, _vehicle = make(speedup=100.0)
+    loop.run_pass()
+    for _ in range(10):  # on time: one tick apart
+        clock.t += loop.tick_s
+        loop.run_pass()
+    assert loop.stats.late_passes == 0
+    clock.t += 0.1  # a pass that came 0.1 s (ten ticks) after the last one
+    loop.run_pass()
+    assert loop.stats.late_passes == 1 and loop.stats.resyncs == 0
+    assert loop.stats.max_behind_s == pytest.approx(0.1)

@@ -180,6 +180,29 @@ def test_replayed_signed_packet_is_dropped(closing):
     assert vehicle.stats.bad_signatures == 1
 
 
+def test_forged_packet_with_a_future_timestamp_does_not_lock_out_the_real_sender(closing):
+    # pymavlink records a stream's timestamp before it checks the signature: one forged
+    # packet (anyone can write the header) with a far-future timestamp would otherwise
+    # make every genuine packet of that system/component look replayed.
+    vehicle = closing(["udpin:127.0.0.1:0"], signing_key=KEY)
+    addr = vehicle.local_address(0)
+    gcs = closing([f"udpout:127.0.0.1:{addr[1]}"], sysid=255, compid=190, signing_key=KEY)
+    gcs.broadcast(heartbeat())
+    assert len(receive_until(vehicle)) == 1
+    forger = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    forger.signing.secret_key = OTHER_KEY
+    forger.signing.sign_outgoing = True
+    forger.signing.link_id = 0
+    forger.signing.timestamp = int((time.time() + 365 * 86400 - 1420070400) * 100_000)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as raw:
+        raw.sendto(heartbeat().pack(forger), addr)
+        assert receive_until(vehicle, timeout_s=0.3) == []
+    assert vehicle.stats.bad_signatures == 1
+    gcs.broadcast(heartbeat())  # the genuine sender, a moment later
+    ((_, msg),) = receive_until(vehicle)
+    assert vehicle.trusted(msg) and vehicle.stats.bad_signatures == 1
+
+
 def test_bad_signing_key_length():
     with pytest.raises(ValueError, match="32 bytes"):
         UdpLinks(["udpin:127.0.0.1:0"], signing_key=b"short")

@@ -255,6 +255,18 @@ def test_capabilities_home_and_message_intervals():
     assert not of(g.run(1.0), "ATTITUDE")
 
 
+def test_interval_of_a_message_id_beyond_uint16_is_denied_not_unencodable():
+    g = Gcs()  # MESSAGE_INTERVAL.message_id is a uint16 (found by the fuzzer)
+    for params in ((70000,), (M.MAVLINK_MSG_ID_MESSAGE_INTERVAL, 70000)):
+        command = (M.MAV_CMD_GET_MESSAGE_INTERVAL if len(params) == 1
+                   else M.MAV_CMD_REQUEST_MESSAGE)
+        replies = g.cmd(command, *params)
+        assert ack_result(replies, command) == M.MAV_RESULT_DENIED
+        assert not of(replies, "MESSAGE_INTERVAL")
+        for m in replies:
+            m.pack(g.mav)
+
+
 def test_reposition_command_int_flies_there():
     g = Gcs()
     g.cmd(M.MAV_CMD_DO_SET_MODE, 1, Mode.GUIDED)

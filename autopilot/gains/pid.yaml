@@ -5,27 +5,27 @@ pid:
     plant: paper
     robust_plants:
     - full
-    date: '2026-12-13T08:03:15Z'
+    date: '2026-12-13T08:51:32Z'
     seed: 0
     workers: 1
     stages:
       inner:
-        cost_before: 4.08121
-        cost_after: 0.674672
-        iterations: 1000
-        evaluations: 30000
-        stop_reason: max_iterations
-        wall_s: 365.23
-        particle_steps_per_s: 821398
-      outer:
-        cost_before: 179.467
-        cost_after: 5.97483
-        iterations: 783
-        evaluations: 23490
+        cost_before: 16.8961
+        cost_after: 12.4435
+        iterations: 941
+        evaluations: 28230
         stop_reason: patience
-        wall_s: 222.56
-        particle_steps_per_s: 1055440
-    particle_steps_per_s: 910015
+        wall_s: 451.56
+        particle_steps_per_s: 937749
+      outer:
+        cost_before: 224.006
+        cost_after: 16.1021
+        iterations: 786
+        evaluations: 23580
+        stop_reason: patience
+        wall_s: 331.45
+        particle_steps_per_s: 1067120
+    particle_steps_per_s: 992512
     pso:
       swarm_size: 30
       max_iterations: 1000
@@ -55,26 +55,26 @@ pid:
     control_dt_s: 0.002
     bounds_overrides: {}
   x:
-    kp: 2.82135
-    ki: 0.1
-    kd: 1.30748
+    kp: 3.9737
+    ki: 0.25
+    kd: 1.82368
   y:
-    kp: 4.9393
-    ki: 2.60724
-    kd: 2.39589
-  z:
-    kp: 99.9999
+    kp: 3.01189
     ki: 1.0
-    kd: 18.8206
+    kd: 1.75
+  z:
+    kp: 13.3048
+    ki: 12.0
+    kd: 4.54103
   roll:
-    kp: 54.5894
-    ki: 99.9999
-    kd: 9.01619
+    kp: 136.256
+    ki: 5.0
+    kd: 9.0
   pitch:
-    kp: 47.0616
-    ki: 67.3347
-    kd: 6.72103
+    kp: 75.9439
+    ki: 5.0
+    kd: 9.0
   yaw:
-    kp: 29.2341
-    ki: 30.2837
-    kd: 8.43018
+    kp: 80.0
+    ki: 2.5
+    kd: 23.0079

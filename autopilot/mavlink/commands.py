@@ -272,7 +272,8 @@ class CommandHandler:
         return ACCEPTED, []
 
     def _get_interval(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
-        msg_id = _whole(cmd.p[0], "param1 (message id)", 0, 2**24)
+        # MESSAGE_INTERVAL carries the id in a uint16: larger ids cannot be answered.
+        msg_id = _whole(cmd.p[0], "param1 (message id)", 0, 2**16 - 1)
         interval = self.streams.interval_us_by_id(msg_id)
         return ACCEPTED, [self.mav.message_interval_encode(msg_id, interval)]
 

@@ -5,6 +5,17 @@ with re-requests on timeout and atomic commit, stateless download from the commi
 CLEAR_ALL.  Fence and rally are answered as empty/unsupported.  Legacy messages as ArduPilot
 does: MISSION_ITEM is accepted on upload, and MISSION_REQUEST is answered with MISSION_ITEM.
 MISSION_SET_CURRENT / MISSION_CURRENT belong to the navigator and are ignored here.
+
+Retry policy (``RETRY_INTERVAL_S``, ``MAX_RETRIES``; ``gcs.mission_transfer`` uses the same
+numbers for its side).  Retries are counted per item, as the spec counts them: the counter
+restarts whenever the awaited item arrives.  A request/item round trip over a link that
+loses a fraction p of the packets each way fails with q = 1 - (1 - p)^2 (0.51 at 30 %), and
+an item is abandoned after R retries with probability q^(R+1).  The usual 5 retries give up
+on 1 item in 57 at 30 % loss, so a 300-item upload would almost never complete; 32 retries
+make it 2e-10 per item.  Re-requesting every 0.25 s (PX4's retry interval) keeps the time
+to give up on a dead link at about 8 s (ArduPilot's upload timeout) instead of the 50 s
+that 32 retries at 1.5 s would take; a re-request that crosses a slow reply only costs a
+duplicate, which both ends ignore.
 """
 
 from __future__ import annotations
@@ -40,6 +51,8 @@ NAN_OK: dict[int, frozenset[int]] = {
 NEEDS_POSITION = frozenset({16, 19})  # meaningless in MAV_FRAME_MISSION
 POSITIONAL = frozenset({16, 19, 21, 22})  # x/y are lat/lon in global frames
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
+RETRY_INTERVAL_S = 0.25
+MAX_RETRIES = 32
 
 
 def _scale(frame: int) -> float:
@@ -129,8 +142,8 @@ class MissionServer:
         capacity: int = 1000,
         sysid: int = 1,
         compid: int = 1,
-        item_timeout_s: float = 1.5,
-        max_retries: int = 5,
+        item_timeout_s: float = RETRY_INTERVAL_S,
+        max_retries: int = MAX_RETRIES,
     ) -> None:
         self.capacity = capacity
         self.sysid, self.compid = sysid, compid

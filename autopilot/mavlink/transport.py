@@ -24,7 +24,10 @@ all peers. Incoming messages:
 - bad signature or replayed/old timestamp: dropped, counted in
   ``stats.bad_signatures``. (pymavlink itself would either raise "Invalid signature"
   or, with an allow-unsigned callback, silently pass it as unsigned; we check the
-  header's signed flag against ``msg._signed`` to tell the cases apart.)
+  header's signed flag against ``msg._signed`` to tell the cases apart.) pymavlink
+  records a stream's timestamp before it checks the signature, so after a bad one the
+  stream's timestamp is put back to that of its last good message: otherwise a single
+  forged packet with a future timestamp would lock the real sender out as "replayed".
 Without a key every message is trusted and nothing is signed.
 """
 
@@ -170,6 +173,7 @@ class UdpLinks:
             self._signing = signing
         self._socks: list[socket.socket] = []
         self._mavs: dict[Peer, mavlink2.MAVLink] = {}  # known peers, insertion ordered
+        self._good_stamps: dict[tuple[int, int, int], int] = {}  # stream -> last good
         self._closed = False
         try:
             for index, endpoint in enumerate(self.endpoints):
@@ -300,12 +304,28 @@ class UdpLinks:
             return True
         signed_flag = bool(msg._header.incompat_flags & mavlink2.MAVLINK_IFLAG_SIGNED)
         is_good = bool(getattr(msg, "_signed", False))
-        if signed_flag and not is_good:
+        if signed_flag:
+            buf = msg.get_msgbuf()
+            stream = (buf[-13], msg.get_srcSystem(), msg.get_srcComponent())
+            if is_good:
+                self._good_stamps[stream] = int.from_bytes(buf[-12:-6], "little")
+                return True
+            self._restore_stamp(stream)
             self.stats.bad_signatures += 1
             return False
         if not is_good:
             self.stats.unsigned_received += 1
         return True
+
+    def _restore_stamp(self, stream: tuple[int, int, int]) -> None:
+        """Undo what a badly signed packet did to the replay table (see module doc)."""
+        assert self._signing is not None
+        stamps = self._signing.stream_timestamps
+        good = self._good_stamps.get(stream)
+        if good is None:
+            stamps.pop(stream, None)
+        else:
+            stamps[stream] = good
 
     # ---- send ----------------------------------------------------------------------
 

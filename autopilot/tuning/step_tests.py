@@ -6,6 +6,8 @@ simultaneous steps in altitude, commanded roll, commanded pitch and yaw, held fo
 ``duration_s`` at the control rate.  ITAE weights 1 on z, roll, pitch, yaw.
 Stage ``outer``: outer loop on, same start, steps of ``xy_step_m`` in north and east,
 altitude and yaw held.  ITAE weights 1 on x and y; the inner gains stay fixed.
+Robustness test ``combined`` (not a stage): the x, y, altitude and yaw steps at once,
+outer loop on, ITAE on all six channels; the tuner adds it, flown on the full plant.
 
 Both stages score with ``closed_loop.batch_itae`` (eq. 40, trapezoid on the control grid),
 the same closed-loop step the flight code runs.
@@ -37,6 +39,9 @@ from sim.tricopter import hover_trim
 
 STAGES = ("inner", "outer")
 STAGE_CHANNELS = {"inner": ("z", "roll", "pitch", "yaw"), "outer": ("x", "y")}
+# Not a tuning stage: every step at once with the outer loop on, ITAE on all six channels.
+COMBINED = "combined"
+SCORED_CHANNELS = {**STAGE_CHANNELS, COMBINED: CHANNELS}
 
 
 @dataclass(frozen=True)
@@ -111,7 +116,12 @@ def start_state(plant: str, params: SimParams, alt_m: float) -> np.ndarray:
 def step_reference(stage: str, steps: StepSettings, n: int) -> np.ndarray:
     """(n, REF_SIZE) held reference rows of ``stage``: position NED, yaw, roll/pitch cmd."""
     ref = np.zeros((n, REF_SIZE))
-    if stage == "inner":
+    if stage == COMBINED:
+        ref[:, 0] = steps.x_step_m
+        ref[:, 1] = steps.y_step_m
+        ref[:, 2] = -(steps.hover_alt_m + steps.alt_step_m)
+        ref[:, R_YAW] = steps.yaw_step_rad
+    elif stage == "inner":
         ref[:, 2] = -(steps.hover_alt_m + steps.alt_step_m)
         ref[:, R_ROLL] = steps.roll_step_rad
         ref[:, R_PITCH] = steps.pitch_step_rad
@@ -126,8 +136,12 @@ def step_reference(stage: str, steps: StepSettings, n: int) -> np.ndarray:
 def make_experiment(stage: str, controller: str, plant: str = "paper",
                     params: SimParams | None = None, steps: StepSettings | None = None,
                     control: ControlSettings | None = None) -> StepExperiment:
-    """Build one stage's step experiment; ``control.outer_loop`` is set by the stage."""
-    if stage not in STAGES:
+    """Build one stage's step experiment; ``control.outer_loop`` is set by the stage.
+
+    ``stage`` may also be ``COMBINED``: x, y, altitude and yaw steps at once, outer loop on,
+    all six channels scored (the robustness test).
+    """
+    if stage not in SCORED_CHANNELS:
         raise ValueError(f"unknown stage '{stage}' (inner or outer)")
     if controller not in CTRL_NAMES:
         raise ValueError(f"unknown controller '{controller}' (pid or ibsm)")
@@ -135,9 +149,9 @@ def make_experiment(stage: str, controller: str, plant: str = "paper",
         raise ValueError(f"unknown plant '{plant}' (paper or full)")
     params = params or SimParams()
     steps = steps or StepSettings()
-    control = replace(control or ControlSettings(), outer_loop=stage == "outer")
+    control = replace(control or ControlSettings(), outer_loop=stage != "inner")
     n = max(1, int(round(steps.duration_s / params.control_dt_s)))
-    weights = np.array([1.0 if ch in STAGE_CHANNELS[stage] else 0.0 for ch in CHANNELS])
+    weights = np.array([1.0 if ch in SCORED_CHANNELS[stage] else 0.0 for ch in CHANNELS])
     return StepExperiment(
         stage=stage, controller=controller, plant=plant, plant_kind=PLANT_NAMES[plant],
         ctrl_kind=CTRL_NAMES[controller], x0=start_state(plant, params, steps.hover_alt_m),
@@ -233,15 +247,21 @@ def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper"
 
     ``d`` is the stage's channels times the controller's terms (inner: 4 channels, outer:
     2), in ``stage_indices`` order; the other gains stay as in ``base``.  The cost is the
-    stage's ITAE on ``plant`` plus, for each of ``robust_plants``, the same step test
-    flown on that plant (a robustness term: gains must also fly the other model).  The
+    stage's ITAE on ``plant`` plus, for each of ``robust_plants``, the same stage test
+    flown on that plant (if it differs) and the ITAE of the ``COMBINED`` test (every step
+    at once, outer loop on, all six channels) on it: a robustness term, so gains must also
+    fly the other model in a whole manoeuvre (on the full plant a climb that cuts U1 to
+    zero leaves the rotors no torque).  The
     result is a ``functools.partial`` of a top-level function, so it pickles for
     ``--workers``; its ``exps`` keyword holds the experiments.  ``threads`` caps numba's
     threads in the process that evaluates it (use 1 in worker processes).
     """
     if base.controller != controller:
         raise ValueError(f"base gains are {base.controller}, not {controller}")
-    plants = (plant,) + tuple(p for p in robust_plants if p != plant)
-    exps = tuple(make_experiment(stage, controller, p, params, steps, control) for p in plants)
+    exps = (make_experiment(stage, controller, plant, params, steps, control),)
+    for p in dict.fromkeys(robust_plants):
+        if p != plant:
+            exps += (make_experiment(stage, controller, p, params, steps, control),)
+        exps += (make_experiment(COMBINED, controller, p, params, steps, control),)
     return functools.partial(_sub_cost, exps=exps, base=base.as_array(),
                              index=stage_indices(controller, stage), threads=threads)

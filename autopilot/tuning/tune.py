@@ -3,18 +3,24 @@
 Stage ``inner`` searches the altitude and attitude gains (PID 12, IBSM 16 dimensions),
 then stage ``outer`` searches x and y (PID 6, IBSM 8) with the stage-1 gains fixed.  The
 starting gains (by default the hand gains of ``autopilot/gains/hand.yaml``) are seeded as
-one particle, so a stage never ends worse than it started.  Every gain is searched in log10 space inside absolute bounds
-(``SEARCH_BOUNDS``), chosen per controller, channel and term:
+one particle, so a stage never ends worse than it started.  Every gain is searched in
+log10 space inside absolute bounds (``SEARCH_BOUNDS``), per controller, channel and term:
 
-- roughly a decade either side of the hand gains (pole placement), wider downwards;
-- upper limits on the attitude damping terms (PID kd, IBSM c and k2) keep the attitude
-  loops' bandwidth (about kd, or c + k2, rad/s) well below the full plant's motor lag
-  (30 ms) and tail-servo lag, so paper-plant gains stay flyable on the full plant;
-- integral action keeps a floor of about 1/5 of the hand value (PID ki; IBSM lambda and
-  k2, whose product is IBSM's integral gain): the step tests hold no disturbance, so
-  ITAE alone drives these terms to zero (a first paper-configuration run put x/y ki at
-  0.01 and doubled the rms error in a 3 m/s wind), yet wind, the tail rotor's side force
-  and mass errors need them.
+a factor of 2 either side of the hand gains (``autopilot/gains/hand.yaml``, pole
+placement), so PSO refines a sound design rather than replacing it.  Wider boxes were
+tried and rejected: with a decade either side, PSO drove the ITAE down a further 2-3x but
+its gains crashed the full plant in manoeuvres outside the tests (1 m north + 1 m climb +
+0.3 rad yaw): braking a fast climb cuts U1 to zero, the rotors then have no torque
+authority, and the attitude is lost.  The same box also drove the integral terms to their
+floors, since the disturbance-free step tests give integral action no credit, and the rms
+error in a 3 m/s wind doubled.
+
+Robustness term (``robust_plants``, default ("full",) in the CLI): each particle also
+flies the stage's step test on the full plant, and the ``combined`` step test there (x, y,
+altitude and yaw steps at once, outer loop on, ITAE over all six channels).  Both ITAEs
+are added to the stage's cost.
+Gains tuned on the paper plant alone have no actuator lag, no mixer and no rotor
+saturation to respect.
 
 ``--bound CH.TERM=LO:HI`` replaces one entry.  The ``tuning:`` header written with the
 gains records controller, plant, per-stage costs before/after, iterations, stop reason,
@@ -54,19 +60,16 @@ _XY = ("x", "y")
 _RP = ("roll", "pitch")
 SEARCH_BOUNDS: dict[str, dict[tuple[str, ...], dict[str, tuple[float, float]]]] = {
     "pid": {
-        _XY: {"kp": (0.5, 20.0), "ki": (0.1, 5.0), "kd": (0.5, 15.0)},
-        ("z",): {"kp": (1.0, 100.0), "ki": (1.0, 50.0), "kd": (1.0, 30.0)},
-        _RP: {"kp": (10.0, 1000.0), "ki": (2.0, 100.0), "kd": (2.0, 40.0)},
-        ("yaw",): {"kp": (4.0, 400.0), "ki": (1.0, 50.0), "kd": (2.0, 30.0)},
+        _XY: {"kp": (2.0, 8.0), "ki": (0.25, 1.0), "kd": (1.75, 7.0)},
+        ("z",): {"kp": (8.0, 32.0), "ki": (3.0, 12.0), "kd": (4.0, 16.0)},
+        _RP: {"kp": (50.0, 200.0), "ki": (5.0, 20.0), "kd": (9.0, 36.0)},
+        ("yaw",): {"kp": (20.0, 80.0), "ki": (2.5, 10.0), "kd": (6.0, 24.0)},
     },
     "ibsm": {
-        _XY: {"lambda": (0.25, 20.0), "c": (0.3, 15.0), "k1": (0.01, 5.0), "k2": (0.2, 10.0)},
-        ("z",): {"lambda": (2.0, 90.0), "c": (0.5, 30.0), "k1": (0.02, 10.0),
-                 "k2": (0.6, 20.0)},
-        _RP: {"lambda": (7.0, 400.0), "c": (1.0, 30.0), "k1": (0.05, 20.0),
-              "k2": (1.2, 20.0)},
-        ("yaw",): {"lambda": (0.8, 250.0), "c": (0.8, 30.0), "k1": (0.04, 20.0),
-                   "k2": (0.4, 20.0)},
+        _XY: {"lambda": (0.72, 2.88), "c": (1.2, 4.8), "k1": (0.05, 0.2), "k2": (0.6, 2.4)},
+        ("z",): {"lambda": (4.5, 18.0), "c": (3.0, 12.0), "k1": (0.1, 0.4), "k2": (1.5, 6.0)},
+        _RP: {"lambda": (18.0, 72.0), "c": (6.0, 24.0), "k1": (0.25, 1.0), "k2": (3.0, 12.0)},
+        ("yaw",): {"lambda": (2.0, 8.0), "c": (2.0, 8.0), "k1": (0.1, 0.4), "k2": (1.0, 4.0)},
     },
 }
 
@@ -121,7 +124,11 @@ def check_overrides(controller: str, overrides: Mapping[str, tuple[float, float]
 
 @dataclass(frozen=True)
 class TuneSettings:
-    """What to tune and how; PSO defaults are Table 1 (swarm 30, 1000 iterations)."""
+    """What to tune and how; PSO defaults are Table 1 (swarm 30, 1000 iterations).
+
+    ``robust_plants`` adds the robustness term (module docstring); () is the paper's
+    pure configuration.
+    """
 
     controller: str
     plant: str = "paper"
@@ -132,7 +139,7 @@ class TuneSettings:
     steps: StepSettings = field(default_factory=StepSettings)
     control: ControlSettings = field(default_factory=ControlSettings)
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
-    robust_plants: tuple[str, ...] = ()
+    robust_plants: tuple[str, ...] = ("full",)
 
     def __post_init__(self) -> None:
         if self.controller not in TERMS:

@@ -1,7 +1,7 @@
 """`autopilot tune`: two-stage PSO tuning of one controller against the step-test ITAE.
 
     autopilot tune --controller pid|ibsm [--stage inner|outer|both] [--plant paper|full]
-                   [--robust-plant auto|none|paper|full] [--swarm 30] [--iterations 1000]
+                   [--robust-plant none|paper|full] [--swarm 30] [--iterations 1000]
                    [--patience N] [--seed N] [--workers N] [--gains FILE]
                    [--bound CH.TERM=LO:HI ...] [--out FILE.yaml] [--json] [--quiet]
 
@@ -39,9 +39,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", required=True, help="pid or ibsm")
     p.add_argument("--stage", default="both", help="inner, outer or both (default both)")
     p.add_argument("--plant", default="paper", help="plant to tune on: paper or full")
-    p.add_argument("--robust-plant", default="auto",
-                   help="also fly each particle's step test on this plant and add its ITAE: "
-                        "none, paper or full (default auto = full when tuning on paper)")
+    p.add_argument("--robust-plant", default="full",
+                   help="also fly each particle through the combined step test (x, y, "
+                        "altitude, yaw at once) on this plant and add its ITAE: none, paper "
+                        "or full (default full)")
     p.add_argument("--swarm", type=int, default=30, help="swarm size (default 30)")
     p.add_argument("--iterations", type=int, default=1000,
                    help="maximum iterations per stage (default 1000)")
@@ -85,11 +86,9 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
     if args.plant not in ("paper", "full"):
         raise OptionError(f"unknown plant '{args.plant}' (choose paper or full)")
     robust = args.robust_plant
-    if robust not in ("auto", "none", "paper", "full"):
-        raise OptionError(f"unknown --robust-plant '{robust}' (auto, none, paper or full)")
-    if robust == "auto":
-        robust = "full" if args.plant == "paper" else "none"
-    robust_plants = () if robust in ("none", args.plant) else (robust,)
+    if robust not in ("none", "paper", "full"):
+        raise OptionError(f"unknown --robust-plant '{robust}' (none, paper or full)")
+    robust_plants = () if robust == "none" else (robust,)
     for name, value in (("--swarm", args.swarm), ("--iterations", args.iterations),
                         ("--workers", args.workers)):
         if value < 1:
