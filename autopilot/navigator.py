@@ -105,6 +105,11 @@ class Navigator:
         """Reference rows (len(t_s), 13) of the active segment at absolute times ``t_s``."""
         return self.segment.sample(np.asarray(t_s, dtype=float) - self._phase_t0)
 
+    @property
+    def landing(self) -> bool:
+        """True while the active phase ends on touchdown (a landing descent)."""
+        return bool(self._phases) and self._phases[0].until == "landed"
+
     def segment_end_s(self) -> float:
         """Absolute time at which the active segment's motion ends (inf for open ones)."""
         return self._phase_t0 + self.segment.duration_s

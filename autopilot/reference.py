@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -105,8 +106,9 @@ class LineSegment:
     yaw_end_rad: float = 0.0
     accel_m_s2: float = MAX_ACCEL_M_S2
 
-    @property
+    @cached_property
     def duration_s(self) -> float:
+        """Leg duration (s), computed once: the real-time loop asks for it every chunk."""
         d = math.dist(self.start_ned, self.end_ned)
         return profile(np.zeros(1), d, self.speed_m_s, self.accel_m_s2)[3]
 

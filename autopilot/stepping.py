@@ -56,10 +56,7 @@ class Chunk:
 
 def is_landing(source: ReferenceSource) -> bool:
     """True while ``source`` is a Navigator in a phase that ends on touchdown."""
-    if not isinstance(source, Navigator):
-        return False
-    phases = source._phases  # the navigator keeps its phases private; read here only
-    return bool(phases) and phases[0].until == "landed"
+    return isinstance(source, Navigator) and source.landing
 
 
 def control_index(flight: Flight) -> int:
