@@ -15,8 +15,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from autopilot.control.common import wrap_pi
 from autopilot.control.ibsm import ibsm_control
 from autopilot.control.layout import (
     C_G,
@@ -27,6 +28,7 @@ from autopilot.control.layout import (
 )
 from autopilot.control.pid import pid_control
 from sim.integrate import make_workspace, rk4_step
+from sim.jit import kernel
 from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.rigid_body import body_rates_to_euler_rates, quat_to_euler
 from sim.tricopter import mix
@@ -55,7 +57,7 @@ REASON_DIVERGED = 4
 DIVERGED_M = 1.0e4
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def measure(kind: int, x: np.ndarray, meas: np.ndarray) -> None:
     """Fill the 12-vector measurement (pos, vel, euler, euler rates) from plant state."""
     for i in range(6):
@@ -70,7 +72,7 @@ def measure(kind: int, x: np.ndarray, meas: np.ndarray) -> None:
         meas[9], meas[10], meas[11] = rd, pd, yd
 
 
-@njit(cache=True)
+@kernel
 def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                      pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                      wind: np.ndarray, dt_ctrl: float, n_sub: int, meas: np.ndarray,
@@ -103,13 +105,18 @@ def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
     dt = dt_ctrl / n_sub
     rest = False
     for _ in range(n_sub):
-        rest = rk4_step(plant, x, plant_in, wind, pp, dt, ws)
+        # The plant kind as a constant at the call: the compiler inlines that plant's
+        # RK4 alone (about 1.7x faster than passing it through).
+        if plant == PLANT_PAPER:
+            rest = rk4_step(PLANT_PAPER, x, plant_in, wind, pp, dt, ws)
+        else:
+            rest = rk4_step(PLANT_FULL, x, plant_in, wind, pp, dt, ws)
     if rest:
         flags |= 1
     return flags
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def _diverged(x: np.ndarray) -> bool:
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
@@ -117,7 +124,7 @@ def _diverged(x: np.ndarray) -> bool:
     return abs(x[0]) > DIVERGED_M or abs(x[1]) > DIVERGED_M or abs(x[2]) > DIVERGED_M
 
 
-@njit(cache=True)
+@kernel
 def run_closed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                     pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                     wind: np.ndarray, dt_ctrl: float, n_sub: int, log: np.ndarray,
@@ -188,7 +195,7 @@ def run_closed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
         stop_arg[2] = rest_time
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def _step_errors(plant: int, x: np.ndarray, cstate: np.ndarray, ref: np.ndarray,
                  meas: np.ndarray, err: np.ndarray) -> None:
     """Absolute tracking errors of the six channels (m, m, m, rad, rad, rad)."""
@@ -199,18 +206,23 @@ def _step_errors(plant: int, x: np.ndarray, cstate: np.ndarray, ref: np.ndarray,
     err[3] = abs(cstate[6] - meas[6])
     err[4] = abs(cstate[7] - meas[7])
     d = ref[R_YAW] - meas[8]
-    err[5] = abs((d + math.pi) % (2.0 * math.pi) - math.pi)
+    err[5] = abs(wrap_pi(d))
 
 
-@njit(cache=True)
+@kernel
 def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarray,
              cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
-             weights: np.ndarray, penalty: float, per_channel: np.ndarray) -> float:
+             weights: np.ndarray, penalty: float, ceiling: float,
+             per_channel: np.ndarray) -> tuple[float, int]:
     """Fly one gain vector from ``x0`` over ``ref`` (held references, one row per period).
 
-    Returns the weighted eq. 40 cost: sum over channels of the trapezoid integral of
-    t*|e(t)| on the control grid (t from 0 at the first row).  ``per_channel`` (6,) gets
-    each channel's integral.  A diverging or non-finite run returns ``penalty``.
+    Returns (cost, control periods flown).  The cost is the weighted eq. 40 sum over
+    channels of the trapezoid integral of t*|e(t)| on the control grid (t from 0 at the
+    first row); ``per_channel`` (6,) gets each channel's integral.  A diverging or
+    non-finite run returns ``penalty``.  The integrand is never negative, so the running
+    sum only grows: once it exceeds ``ceiling`` the run stops and returns that partial
+    sum, a lower bound that is itself above ``ceiling`` (pass ``inf`` for the exact cost).
+    The PSO passes each particle's personal best: a cost above it changes nothing.
     """
     x = x0.copy()
     cstate = np.zeros(8)
@@ -225,34 +237,45 @@ def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarra
         per_channel[k] = 0.0
     # t = 0 contributes nothing to the trapezoid (weight t = 0).
     prev = np.zeros(6)
+    running = 0.0
     for i in range(n):
         flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i], wind, dt_ctrl,
                                  n_sub, meas, u, act, ws)
         if (flags & 2) or _diverged(x):
-            return penalty
+            return penalty, i + 1
         _step_errors(plant, x, cstate, ref[i], meas, err)
         t_prev = i * dt_ctrl
         t_now = (i + 1) * dt_ctrl
         for k in range(6):
-            per_channel[k] += 0.5 * dt_ctrl * (t_prev * prev[k] + t_now * err[k])
+            area = 0.5 * dt_ctrl * (t_prev * prev[k] + t_now * err[k])
+            per_channel[k] += area
+            running += weights[k] * area
             prev[k] = err[k]
-    total = 0.0
-    for k in range(6):
-        total += weights[k] * per_channel[k]
-    if not math.isfinite(total):
-        return penalty
-    return total
+        if running > ceiling:
+            return running, i + 1
+    # The full run's cost is the same running sum, so pruning never changes a cost that
+    # stays below its ceiling (adding non-negative terms never decreases a float sum).
+    if not math.isfinite(running):
+        return penalty, n
+    return running, n
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def batch_itae(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, gains: np.ndarray,
                cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
-               weights: np.ndarray, penalty: float) -> np.ndarray:
-    """Eq. 40 cost of each row of ``gains`` (P, 24), the swarm flown in parallel."""
+               weights: np.ndarray, penalty: float, ceilings: np.ndarray,
+               flown: np.ndarray) -> np.ndarray:
+    """Eq. 40 cost of each row of ``gains`` (P, 24), the swarm flown in parallel.
+
+    ``ceilings`` (P,): as ``itae_run``'s ``ceiling`` per row; ``flown`` (P,) int64 gets
+    the control periods each row flew.
+    """
     p = gains.shape[0]
     out = np.empty(p)
     for j in prange(p):
         per = np.zeros(6)
-        out[j] = itae_run(plant, ctrl, x0, pp, gains[j], cs, ref, dt_ctrl, n_sub, weights,
-                          penalty, per)
+        c, k = itae_run(plant, ctrl, x0, pp, gains[j], cs, ref, dt_ctrl, n_sub, weights,
+                        penalty, ceilings[j], per)
+        out[j] = c
+        flown[j] = k
     return out

@@ -10,14 +10,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from sim.jit import kernel
 from sim.layout import PLANT_PAPER
 from sim.params import Environment
 from sim.rigid_body import euler_to_quat, quat_to_euler
 
 
-@njit(cache=True)
+@kernel
 def ground_contact(kind: int, x: np.ndarray) -> bool:
     """Keep the vehicle on or above the ground (altitude >= 0, NED z <= 0).
 
@@ -69,7 +69,7 @@ def wind_series(n: int, dt_s: float, env: Environment, rng: np.random.Generator 
     return out, out[-1] - base
 
 
-@njit(cache=True)
+@kernel
 def _gauss_markov(a: float, g: np.ndarray, noise: np.ndarray, out: np.ndarray) -> None:
     for i in range(noise.shape[0]):
         for j in range(3):

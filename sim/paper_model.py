@@ -9,12 +9,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from sim.jit import kernel
 from sim.params import P_DRAG, P_G, P_IXX, P_IYY, P_IZZ, P_MASS
 
 
-@njit(cache=True, fastmath=False)
+@kernel(inline=True)
 def paper_derivative(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray, pp: np.ndarray,
                      out: np.ndarray) -> None:
     """Write d(state)/dt of the 12-state paper plant into ``out``.

@@ -104,7 +104,9 @@ P_U3_MAX = 18
 P_U4_MAX = 19
 P_MIX = 20      # 16 entries: row-major 4x4 map (T1, T2, A, B) -> (U1..U4)
 P_MIX_INV = 36  # 16 entries: its inverse
-P_SIZE = 52
+P_FRONT_SIN = 52  # sin and cos of the front-arm angle, precomputed
+P_FRONT_COS = 53
+P_SIZE = 54
 
 
 def pack_plant_params(p: SimParams) -> np.ndarray:
@@ -129,6 +131,8 @@ def pack_plant_params(p: SimParams) -> np.ndarray:
     out[P_SERVO_RATE] = r.servo_rate_rad_s
     out[P_SERVO_TAU] = r.servo_tau_s
     out[P_FRONT_ANGLE] = r.front_angle_rad
+    out[P_FRONT_SIN] = math.sin(r.front_angle_rad)
+    out[P_FRONT_COS] = math.cos(r.front_angle_rad)
     out[P_DRAG] = e.drag_n_per_m_s
     out[P_TILT_MAX] = lim.tilt_max_rad
     out[P_U1_MAX] = lim.thrust_max_n

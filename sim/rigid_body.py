@@ -5,23 +5,23 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from sim.jit import kernel
 
 
-@njit(cache=True)
-def quat_rotate(q0: float, q1: float, q2: float, q3: float, v: np.ndarray,
-                out: np.ndarray) -> None:
-    """Rotate body vector ``v`` (3,) into NED by unit quaternion q; write ``out`` (3,)."""
-    x, y, z = v[0], v[1], v[2]
-    out[0] = (1 - 2 * (q2 * q2 + q3 * q3)) * x + 2 * (q1 * q2 - q0 * q3) * y \
-        + 2 * (q1 * q3 + q0 * q2) * z
-    out[1] = 2 * (q1 * q2 + q0 * q3) * x + (1 - 2 * (q1 * q1 + q3 * q3)) * y \
-        + 2 * (q2 * q3 - q0 * q1) * z
-    out[2] = 2 * (q1 * q3 - q0 * q2) * x + 2 * (q2 * q3 + q0 * q1) * y \
-        + (1 - 2 * (q1 * q1 + q2 * q2)) * z
+@kernel
+def quat_rotate(q0: float, q1: float, q2: float, q3: float, x: float, y: float,
+                z: float) -> tuple[float, float, float]:
+    """Body vector (x, y, z) rotated into NED by unit quaternion q."""
+    return ((1 - 2 * (q2 * q2 + q3 * q3)) * x + 2 * (q1 * q2 - q0 * q3) * y
+            + 2 * (q1 * q3 + q0 * q2) * z,
+            2 * (q1 * q2 + q0 * q3) * x + (1 - 2 * (q1 * q1 + q3 * q3)) * y
+            + 2 * (q2 * q3 - q0 * q1) * z,
+            2 * (q1 * q3 - q0 * q2) * x + 2 * (q2 * q3 + q0 * q1) * y
+            + (1 - 2 * (q1 * q1 + q2 * q2)) * z)
 
 
-@njit(cache=True)
+@kernel
 def quat_to_euler(q0: float, q1: float, q2: float, q3: float) -> tuple[float, float, float]:
     """ZYX Euler angles (roll, pitch, yaw) in rad of unit quaternion q."""
     roll = math.atan2(2 * (q0 * q1 + q2 * q3), 1 - 2 * (q1 * q1 + q2 * q2))
@@ -32,7 +32,7 @@ def quat_to_euler(q0: float, q1: float, q2: float, q3: float) -> tuple[float, fl
     return roll, pitch, yaw
 
 
-@njit(cache=True)
+@kernel
 def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of ZYX Euler angles in rad."""
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
@@ -42,7 +42,7 @@ def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, 
             cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
-@njit(cache=True)
+@kernel
 def body_rates_to_euler_rates(roll: float, pitch: float, p: float, q: float,
                               r: float) -> tuple[float, float, float]:
     """Euler-angle rates (rad/s) from body rates p, q, r (rad/s) at the given attitude."""
@@ -54,29 +54,29 @@ def body_rates_to_euler_rates(roll: float, pitch: float, p: float, q: float,
     return (p + sphi * tth * q + cphi * tth * r, cphi * q - sphi * r, (sphi * q + cphi * r) / cth)
 
 
-@njit(cache=True)
-def rigid_body_derivative(x: np.ndarray, force_body: np.ndarray, torque_body: np.ndarray,
-                          wind_ned: np.ndarray, mass: float, ixx: float, iyy: float,
-                          izz: float, gravity: float, drag: float, force_ned: np.ndarray,
+@kernel(inline=True)
+def rigid_body_derivative(x: np.ndarray, fx: float, fy: float, fz: float, tx: float,
+                          ty: float, tz: float, wind_ned: np.ndarray, mass: float,
+                          ixx: float, iyy: float, izz: float, gravity: float, drag: float,
                           out: np.ndarray) -> None:
     """6-DOF Newton-Euler derivative of slots 0..12 of a full-plant state.
 
-    force_body (N) and torque_body (N m) in FRD; drag acts on air-relative velocity;
-    ``force_ned`` is scratch (3,).
+    Force (fx, fy, fz) N and torque (tx, ty, tz) N m in body FRD; drag acts on the
+    air-relative velocity.  Scalars rather than arrays: no temporary views per call.
     """
     q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
     p, q, r = x[10], x[11], x[12]
-    quat_rotate(q0, q1, q2, q3, force_body, force_ned)
+    n0, n1, n2 = quat_rotate(q0, q1, q2, q3, fx, fy, fz)
     out[0] = x[3]
     out[1] = x[4]
     out[2] = x[5]
-    out[3] = (force_ned[0] - drag * (x[3] - wind_ned[0])) / mass
-    out[4] = (force_ned[1] - drag * (x[4] - wind_ned[1])) / mass
-    out[5] = (force_ned[2] - drag * (x[5] - wind_ned[2])) / mass + gravity
+    out[3] = (n0 - drag * (x[3] - wind_ned[0])) / mass
+    out[4] = (n1 - drag * (x[4] - wind_ned[1])) / mass
+    out[5] = (n2 - drag * (x[5] - wind_ned[2])) / mass + gravity
     out[6] = 0.5 * (-q1 * p - q2 * q - q3 * r)
     out[7] = 0.5 * (q0 * p + q2 * r - q3 * q)
     out[8] = 0.5 * (q0 * q - q1 * r + q3 * p)
     out[9] = 0.5 * (q0 * r + q1 * q - q2 * p)
-    out[10] = (torque_body[0] - (izz - iyy) * q * r) / ixx
-    out[11] = (torque_body[1] - (ixx - izz) * p * r) / iyy
-    out[12] = (torque_body[2] - (iyy - ixx) * p * q) / izz
+    out[10] = (tx - (izz - iyy) * q * r) / ixx
+    out[11] = (ty - (ixx - izz) * p * r) / iyy
+    out[12] = (tz - (iyy - ixx) * p * q) / izz

@@ -21,12 +21,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from sim.jit import kernel
 from sim.params import (
     P_ARM,
     P_DRAG,
-    P_FRONT_ANGLE,
+    P_FRONT_COS,
+    P_FRONT_SIN,
     P_G,
     P_IXX,
     P_IYY,
@@ -62,7 +63,7 @@ def mixer_matrix(arm_m: float, front_angle_rad: float, k_m: float) -> np.ndarray
     ])
 
 
-@njit(cache=True)
+@kernel
 def mix(u: np.ndarray, pp: np.ndarray, out: np.ndarray) -> int:
     """Map (U1..U4) to commanded rotor speeds (3, rad/s) and tail tilt (rad) in ``out`` (4,).
 
@@ -119,20 +120,20 @@ def mix(u: np.ndarray, pp: np.ndarray, out: np.ndarray) -> int:
     return saturated
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def _col(pp: np.ndarray, i: int) -> float:
     """Entry i of M^-1's first column: thrust of actuator i per newton of U1."""
     return pp[P_MIX_INV + 4 * i]
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def _row(pp: np.ndarray, i: int, u2: float, u3: float, u4: float) -> float:
     """Actuator i's share of the torques (U2, U3, U4) through M^-1."""
     b = P_MIX_INV + 4 * i
     return pp[b + 1] * u2 + pp[b + 2] * u3 + pp[b + 3] * u4
 
 
-@njit(cache=True)
+@kernel
 def _interval(att: float, col: float, top: float, lo: float, hi: float
               ) -> tuple[float, float]:
     """Narrow [lo, hi] of U1 so that att + col*U1 stays within [0, top]."""
@@ -147,7 +148,7 @@ def _interval(att: float, col: float, top: float, lo: float, hi: float
     return lo, hi
 
 
-@njit(cache=True)
+@kernel
 def unmix(rotor_speeds_rad_s: np.ndarray, tilt_rad: float, pp: np.ndarray,
           out: np.ndarray) -> None:
     """Inverse of ``mix``: actual rotor speeds (3,) and tilt to (U1..U4) in ``out`` (4,)."""
@@ -162,34 +163,29 @@ def unmix(rotor_speeds_rad_s: np.ndarray, tilt_rad: float, pp: np.ndarray,
         out[i] = pp[r] * t1 + pp[r + 1] * t2 + pp[r + 2] * a + pp[r + 3] * b
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def full_derivative(x: np.ndarray, cmd: np.ndarray, wind_ned: np.ndarray, pp: np.ndarray,
-                    scratch: np.ndarray, out: np.ndarray) -> None:
+                    out: np.ndarray) -> None:
     """Write d(state)/dt of the 17-state full plant into ``out``.
 
-    cmd: commanded rotor speeds (3, rad/s) and tail tilt (rad); scratch: (9,) work space.
+    cmd: commanded rotor speeds (3, rad/s) and tail tilt (rad).
     """
     kf, km = pp[P_KF], pp[P_KM]
     L = pp[P_ARM]
-    sa, ca = math.sin(pp[P_FRONT_ANGLE]), math.cos(pp[P_FRONT_ANGLE])
+    sa, ca = pp[P_FRONT_SIN], pp[P_FRONT_COS]
     w1, w2, w3 = max(x[13], 0.0), max(x[14], 0.0), max(x[15], 0.0)
     tilt = x[16]
     t1, t2, t3 = kf * w1 * w1, kf * w2 * w2, kf * w3 * w3
-    q1_, q2_, q3_ = km * w1 * w1, km * w2 * w2, km * w3 * w3
+    q3_ = km * w3 * w3
     sd, cd = math.sin(tilt), math.cos(tilt)
-    force = scratch[0:3]
-    torque = scratch[3:6]
-    fned = scratch[6:9]
-    force[0] = 0.0
-    force[1] = t3 * sd
-    force[2] = -(t1 + t2 + t3 * cd)
     # Arm moments r x F, plus reaction torques s*Q*n along each rotor axis.
-    torque[0] = -L * sa * t1 + L * sa * t2
-    torque[1] = L * ca * (t1 + t2) - L * t3 * cd + SPIN_TAIL * q3_ * sd
-    torque[2] = -L * t3 * sd - SPIN_FRONT_RIGHT * q1_ - SPIN_FRONT_LEFT * q2_ \
+    tx = -L * sa * t1 + L * sa * t2
+    ty = L * ca * (t1 + t2) - L * t3 * cd + SPIN_TAIL * q3_ * sd
+    tz = -L * t3 * sd - SPIN_FRONT_RIGHT * km * w1 * w1 - SPIN_FRONT_LEFT * km * w2 * w2 \
         - SPIN_TAIL * q3_ * cd
-    rigid_body_derivative(x, force, torque, wind_ned, pp[P_MASS], pp[P_IXX], pp[P_IYY],
-                          pp[P_IZZ], pp[P_G], pp[P_DRAG], fned, out)
+    rigid_body_derivative(x, 0.0, t3 * sd, -(t1 + t2 + t3 * cd), tx, ty, tz, wind_ned,
+                          pp[P_MASS], pp[P_IXX], pp[P_IYY], pp[P_IZZ], pp[P_G], pp[P_DRAG],
+                          out)
     wmax = pp[P_WMAX]
     tau = pp[P_MOTOR_TAU]
     for i in range(3):

@@ -32,7 +32,7 @@ def test_full_hover_trim_is_equilibrium_with_tail_trim_near_9_deg():
     pp = _params()
     x, cmd = hover_trim(pp)
     out = np.zeros(17)
-    full_derivative(x, cmd, np.zeros(3), pp, np.zeros(9), out)
+    full_derivative(x, cmd, np.zeros(3), pp, out)
     assert np.allclose(out, 0.0, atol=1e-9)
     assert np.degrees(cmd[3]) == pytest.approx(9.0, abs=0.2)
     thrusts = 5.5e-6 * cmd[:3] ** 2

@@ -5,24 +5,28 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from autopilot.control.layout import C_G, C_MASS, C_TILT_MAX, C_U1_MAX
+from sim.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def clamp(v: float, lo: float, hi: float) -> float:
     """``v`` limited to [lo, hi]."""
     return min(max(v, lo), hi)
 
 
-@njit(cache=True)
+@kernel
 def wrap_pi(a: float) -> float:
-    """Angle wrapped to [-pi, pi) rad."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    """Angle wrapped to [-pi, pi) rad (returned unchanged when already inside)."""
+    if -math.pi <= a < math.pi:
+        return a
+    two_pi = 2.0 * math.pi
+    w = a - two_pi * math.floor((a + math.pi) / two_pi)
+    return w if w < math.pi else w - two_pi
 
 
-@njit(cache=True)
+@kernel
 def sat(s: float) -> float:
     """Eq. 29 corrected: sign(s) for |s| > 1, s otherwise."""
     if s > 1.0:
@@ -32,7 +36,7 @@ def sat(s: float) -> float:
     return s
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def thrust_from_accel(a_up: float, roll: float, pitch: float, cs: np.ndarray) -> float:
     """U1 (N) giving vertical acceleration ``a_up`` (m/s^2) at the present tilt, limited."""
     c = math.cos(roll) * math.cos(pitch)
@@ -41,7 +45,7 @@ def thrust_from_accel(a_up: float, roll: float, pitch: float, cs: np.ndarray) ->
     return clamp(cs[C_MASS] * (a_up + cs[C_G]) / c, 0.0, cs[C_U1_MAX])
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def tilt_from_accel(ax: float, ay: float, yaw: float, u1: float, linear: bool,
                     cs: np.ndarray) -> tuple[float, float]:
     """Commanded (roll, pitch) in rad for horizontal acceleration (ax north, ay east).

@@ -13,7 +13,6 @@ its contribution lambda*(K1+K2)*xi stays within ``C_IMAX_POS``/``C_IMAX_ATT`` (m
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from autopilot.control.common import clamp, sat, thrust_from_accel, tilt_from_accel, wrap_pi
 from autopilot.control.layout import (
@@ -33,9 +32,10 @@ from autopilot.control.layout import (
     R_YAW,
     R_YAW_RATE,
 )
+from sim.jit import kernel
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def _ibsm(ch: int, z1: float, rate_err: float, acc_d: float, g: np.ndarray,
           xi: np.ndarray, dt: float, xi_max: float, width: float) -> float:
     """Commanded acceleration of one channel (gains g[4ch:4ch+4] = lambda, c, K1, K2)."""
@@ -50,7 +50,7 @@ def _ibsm(ch: int, z1: float, rate_err: float, acc_d: float, g: np.ndarray,
     return acc_d + lam * z1 + c * rate_err + k1 * sat(s / width) + k2 * s
 
 
-@njit(cache=True)
+@kernel
 def ibsm_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarray,
                  cstate: np.ndarray, dt: float, u: np.ndarray) -> None:
     """One IBSM update: writes (U1 N, U2, U3, U4 N m) into ``u``; updates ``cstate``."""

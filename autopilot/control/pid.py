@@ -11,7 +11,6 @@ Anti-windup: each integrator's contribution is clamped to ``C_IMAX_POS`` (m/s^2)
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from autopilot.control.common import clamp, thrust_from_accel, tilt_from_accel, wrap_pi
 from autopilot.control.layout import (
@@ -31,9 +30,10 @@ from autopilot.control.layout import (
     R_YAW,
     R_YAW_RATE,
 )
+from sim.jit import kernel
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def _pid(ch: int, err: float, rate_err: float, g: np.ndarray, integ: np.ndarray,
          dt: float, imax: float) -> float:
     """One PID channel (gains g[3ch:3ch+3]); integrator ``integ[ch]`` updated, clamped."""
@@ -46,7 +46,7 @@ def _pid(ch: int, err: float, rate_err: float, g: np.ndarray, integ: np.ndarray,
     return kp * err + ki * i + kd * rate_err
 
 
-@njit(cache=True)
+@kernel
 def pid_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarray,
                 cstate: np.ndarray, dt: float, u: np.ndarray) -> None:
     """One PID update: writes (U1 N, U2, U3, U4 N m) into ``u``; updates ``cstate``."""

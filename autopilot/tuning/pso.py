@@ -9,7 +9,11 @@ as DESIGN.md section 4 asks, what the paper leaves out:
   velocity component that crossed the bound;
 - an early stop after ``patience`` iterations without a relative improvement of the
   global best ("tuning was stopped when there is no detected improvement");
-- a large finite penalty in place of non-finite costs (diverged simulations).
+- a large finite penalty in place of non-finite costs (diverged simulations);
+- optional *ceilings*: the swarm's personal-best costs passed to the cost function, which
+  may stop evaluating a particle once its cost is known to exceed its ceiling and return
+  any value above it.  PSO only asks whether a cost beats the personal best, so the run
+  is exactly the same; the tuner uses it to cut short step tests that are already worse.
 
 Conventions: one *iteration* is one evaluation of the whole swarm followed by the
 velocity (eq. 38) and position (eq. 37) updates. The position update uses the freshly
@@ -166,12 +170,14 @@ class PsoResult:
     stopped_reason: StopReason
 
 
-BatchCost = Callable[[np.ndarray], np.ndarray]
+BatchCost = Callable[..., np.ndarray]
 
 
-def _evaluate(cost: BatchCost, x: np.ndarray, penalty: float) -> np.ndarray:
+def _evaluate(cost: BatchCost, x: np.ndarray, penalty: float,
+              ceiling: np.ndarray | None) -> np.ndarray:
     """Call the batch cost on (swarm, dim) positions; check shape, replace non-finite."""
-    values = np.asarray(cost(x.copy()), dtype=float)
+    raw = cost(x.copy()) if ceiling is None else cost(x.copy(), ceiling.copy())
+    values = np.asarray(raw, dtype=float)
     if values.shape != (x.shape[0],):
         raise ValueError(
             f"cost must return shape ({x.shape[0]},) for a ({x.shape[0]}, {x.shape[1]}) "
@@ -219,6 +225,7 @@ def minimise(
     rng: np.random.Generator,
     callback: Callable[[PsoProgress], None] | None = None,
     initial: np.ndarray | None = None,
+    ceilings: bool = False,
 ) -> PsoResult:
     """Minimise ``cost`` over ``bounds`` with PSO.
 
@@ -226,7 +233,8 @@ def minimise(
     (swarm_size,) costs; NaN/inf become ``settings.nonfinite_cost``. ``initial`` seeds the
     first particle(s) ((dim,) or (k, dim), inside the bounds), e.g. hand-tuned gains; the
     rest start uniformly at random in the (log-)search box. Deterministic for a given rng
-    state.
+    state.  ``ceilings`` calls ``cost(x, personal_best_costs)`` instead (module
+    docstring): the result is identical, the cost function may do less work.
     """
     n, dim = settings.swarm_size, bounds.dim
     lo = bounds.to_search(bounds.lower)
@@ -250,7 +258,8 @@ def minimise(
     iteration = 0
 
     for iteration in range(1, settings.max_iterations + 1):
-        costs = _evaluate(cost, bounds.from_search(u), settings.nonfinite_cost)
+        costs = _evaluate(cost, bounds.from_search(u), settings.nonfinite_cost,
+                          pbest_cost if ceilings else None)
         improved = costs < pbest_cost
         pbest_cost = np.where(improved, costs, pbest_cost)
         pbest_u[improved] = u[improved]

@@ -175,18 +175,36 @@ def expand(sub: np.ndarray, base: np.ndarray, index: np.ndarray) -> np.ndarray:
     return full
 
 
-def experiment_costs(exp: StepExperiment, gains: np.ndarray) -> np.ndarray:
-    """Weighted eq. 40 cost of each full (k, 24) gain vector on ``exp``."""
+def experiment_costs(exp: StepExperiment, gains: np.ndarray,
+                     ceiling: np.ndarray | None = None) -> np.ndarray:
+    """Weighted eq. 40 cost of each full (k, 24) gain vector on ``exp``.
+
+    ``ceiling`` (k,): a row stops once its cost is known to exceed its ceiling and gets
+    that partial cost (``closed_loop.itae_run``); None flies every row to the end.
+    """
+    return experiment_costs_flown(exp, gains, ceiling)[0]
+
+
+def experiment_costs_flown(exp: StepExperiment, gains: np.ndarray,
+                           ceiling: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """``experiment_costs`` and the control periods actually flown over all rows."""
     g = np.ascontiguousarray(np.atleast_2d(gains), dtype=float)
-    return batch_itae(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, g, exp.cs, exp.ref,
-                      exp.dt_s, exp.substeps, exp.weights, exp.penalty)
+    k = g.shape[0]
+    ceil = np.full(k, np.inf) if ceiling is None else np.ascontiguousarray(ceiling, float)
+    if ceil.shape != (k,):
+        raise ValueError(f"ceiling must have shape ({k},), got {ceil.shape}")
+    flown = np.zeros(k, dtype=np.int64)
+    costs = batch_itae(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, g, exp.cs, exp.ref,
+                       exp.dt_s, exp.substeps, exp.weights, exp.penalty, ceil, flown)
+    return costs, int(flown.sum())
 
 
 def experiment_per_channel(exp: StepExperiment, gains: Gains) -> tuple[float, np.ndarray]:
     """(weighted cost, unweighted per-channel ITAE (6,)) of one gain set on ``exp``."""
     per = np.zeros(6)
-    cost = itae_run(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, gains.as_array(), exp.cs,
-                    exp.ref, exp.dt_s, exp.substeps, exp.weights, exp.penalty, per)
+    cost, _ = itae_run(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, gains.as_array(),
+                       exp.cs, exp.ref, exp.dt_s, exp.substeps, exp.weights, exp.penalty,
+                       np.inf, per)
     return float(cost), per
 
 
@@ -225,24 +243,51 @@ def step_errors(exp: StepExperiment, log: np.ndarray) -> np.ndarray:
     return e
 
 
-def _sub_cost(sub: np.ndarray, exps: tuple[StepExperiment, ...], base: np.ndarray,
-              index: np.ndarray, threads: int | None) -> np.ndarray:
-    """Top-level chunk cost (picklable through functools.partial): sum over ``exps``."""
+# A row pruned in a later experiment must be *robustly* above its ceiling, whatever the
+# rounding of the sum over experiments: prune a relative 1e-12 late.
+_CEILING_MARGIN = 1.0 + 1e-12
+
+
+def _sub_cost(sub: np.ndarray, ceiling: np.ndarray | None = None, *,
+              exps: tuple[StepExperiment, ...], base: np.ndarray, index: np.ndarray,
+              threads: int | None, count_periods: bool = False
+              ) -> np.ndarray | tuple[np.ndarray, int]:
+    """Top-level chunk cost (picklable through functools.partial): sum over ``exps``.
+
+    With ``ceiling`` (k,), a row whose running sum exceeds its ceiling stops being flown
+    (the rest of that experiment and the later ones) and gets a cost above the ceiling;
+    rows that stay below get exactly the cost they would get without one.  Returns the
+    costs, or (costs, control periods flown) with ``count_periods``.
+    """
     if threads is not None:
         import numba
 
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     full = expand(sub, base, index)
-    total = np.zeros(full.shape[0])
+    k = full.shape[0]
+    ceil = np.full(k, np.inf) if ceiling is None else np.asarray(ceiling, dtype=float)
+    total = np.zeros(k)
+    flown = 0
     for exp in exps:
-        total += experiment_costs(exp, full)
-    return total
+        live = np.flatnonzero(total <= ceil)
+        if live.size == 0:
+            break
+        if live.size == k:
+            costs, n = experiment_costs_flown(exp, full, (ceil - total) * _CEILING_MARGIN)
+            total += costs
+        else:
+            costs, n = experiment_costs_flown(exp, full[live],
+                                              (ceil[live] - total[live]) * _CEILING_MARGIN)
+            total[live] += costs
+        flown += n
+    return (total, flown) if count_periods else total
 
 
 def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper",
                   params: SimParams | None = None, steps: StepSettings | None = None,
                   control: ControlSettings | None = None, threads: int | None = None,
-                  robust_plants: tuple[str, ...] = ()) -> functools.partial:
+                  robust_plants: tuple[str, ...] = (), count_periods: bool = False
+                  ) -> functools.partial:
     """Batch cost for PSO: (k, d) searched sub-vectors -> (k,) costs.
 
     ``d`` is the stage's channels times the controller's terms (inner: 4 channels, outer:
@@ -254,7 +299,9 @@ def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper"
     zero leaves the rotors no torque).  The
     result is a ``functools.partial`` of a top-level function, so it pickles for
     ``--workers``; its ``exps`` keyword holds the experiments.  ``threads`` caps numba's
-    threads in the process that evaluates it (use 1 in worker processes).
+    threads in the process that evaluates it (use 1 in worker processes).  It takes an
+    optional second argument, per-row cost ceilings (``_sub_cost``), and with
+    ``count_periods`` returns (costs, control periods flown).
     """
     if base.controller != controller:
         raise ValueError(f"base gains are {base.controller}, not {controller}")
@@ -264,4 +311,5 @@ def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper"
             exps += (make_experiment(stage, controller, p, params, steps, control),)
         exps += (make_experiment(COMBINED, controller, p, params, steps, control),)
     return functools.partial(_sub_cost, exps=exps, base=base.as_array(),
-                             index=stage_indices(controller, stage), threads=threads)
+                             index=stage_indices(controller, stage), threads=threads,
+                             count_periods=count_periods)

@@ -127,7 +127,8 @@ class TuneSettings:
     """What to tune and how; PSO defaults are Table 1 (swarm 30, 1000 iterations).
 
     ``robust_plants`` adds the robustness term (module docstring); () is the paper's
-    pure configuration.
+    pure configuration.  ``ceilings`` stops flying a particle's step tests once its
+    ITAE exceeds its personal best (``pso.minimise``): the same result, less work.
     """
 
     controller: str
@@ -140,6 +141,7 @@ class TuneSettings:
     control: ControlSettings = field(default_factory=ControlSettings)
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     robust_plants: tuple[str, ...] = ("full",)
+    ceilings: bool = True
 
     def __post_init__(self) -> None:
         if self.controller not in TERMS:
@@ -168,15 +170,35 @@ class StageResult:
     evaluations: int
     stop_reason: str
     wall_s: float
-    particle_steps_per_s: float
+    periods_per_evaluation: int
+    periods_flown: int
     history: np.ndarray = field(repr=False)
+
+    @property
+    def particle_steps_per_s(self) -> float:
+        """Control periods actually flown per wall second (the kernels' throughput)."""
+        return self.periods_flown / self.wall_s if self.wall_s > 0 else 0.0
+
+    @property
+    def effective_particle_steps_per_s(self) -> float:
+        """Periods a PSO without ceilings would have flown, per wall second."""
+        nominal = self.evaluations * self.periods_per_evaluation
+        return nominal / self.wall_s if self.wall_s > 0 else 0.0
+
+    @property
+    def pruned_fraction(self) -> float:
+        """Share of the nominal periods that the ceilings saved (0 without them)."""
+        nominal = self.evaluations * self.periods_per_evaluation
+        return 1.0 - self.periods_flown / nominal if nominal else 0.0
 
     def header(self) -> dict[str, Any]:
         """Plain-typed summary for the gains file and --json."""
         return {"cost_before": _num(self.cost_before), "cost_after": _num(self.cost_after),
                 "iterations": self.iterations, "evaluations": self.evaluations,
                 "stop_reason": self.stop_reason, "wall_s": round(self.wall_s, 2),
-                "particle_steps_per_s": round(self.particle_steps_per_s)}
+                "particle_steps_per_s": round(self.particle_steps_per_s),
+                "effective_particle_steps_per_s": round(self.effective_particle_steps_per_s),
+                "pruned_fraction": round(self.pruned_fraction, 4)}
 
 
 @dataclass(frozen=True)
@@ -190,8 +212,14 @@ class TuneResult:
     def particle_steps_per_s(self) -> float:
         """Closed-loop control periods flown per wall second over all stages."""
         wall = sum(s.wall_s for s in self.stages)
-        steps = sum(s.particle_steps_per_s * s.wall_s for s in self.stages)
-        return steps / wall if wall > 0 else 0.0
+        return sum(s.periods_flown for s in self.stages) / wall if wall > 0 else 0.0
+
+    @property
+    def effective_particle_steps_per_s(self) -> float:
+        """Periods a PSO without ceilings would have flown, per wall second, all stages."""
+        wall = sum(s.wall_s for s in self.stages)
+        nominal = sum(s.evaluations * s.periods_per_evaluation for s in self.stages)
+        return nominal / wall if wall > 0 else 0.0
 
 
 ProgressFn = Callable[[str, PsoProgress, float], None]
@@ -252,12 +280,13 @@ def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: 
                 ) -> tuple[StageResult, Gains]:
     ctrl = settings.controller
     cost_fn = stage_cost_fn(stage, ctrl, current, settings.plant, params, settings.steps,
-                            settings.control, threads, settings.robust_plants)
+                            settings.control, threads, settings.robust_plants,
+                            count_periods=True)
     periods = sum(e.periods for e in cost_fn.keywords["exps"])
     index = stage_indices(ctrl, stage)
     bounds = stage_bounds(ctrl, stage, settings.bounds)
     start = current.as_array()[index]
-    cost_before = float(cost_fn(start[None, :])[0])
+    cost_before = float(cost_fn(start[None, :])[0][0])
     seed = np.clip(start, bounds.lower, bounds.upper)
     batch = make_batch_cost(cost_fn, pool, settings.workers)
     rng = np.random.default_rng([settings.seed, STAGES.index(stage)])
@@ -266,11 +295,10 @@ def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: 
     def report(p: PsoProgress) -> None:
         if progress is not None:
             el = time.perf_counter() - t0
-            progress(stage, p, p.evaluations * periods / el if el > 0 else 0.0)
+            progress(stage, p, batch.periods_flown / el if el > 0 else 0.0)
 
-    out = minimise(batch, bounds, settings.pso, rng, report, seed)
+    out = minimise(batch, bounds, settings.pso, rng, report, seed, settings.ceilings)
     wall = time.perf_counter() - t0
-    rate = out.evaluations * periods / wall if wall > 0 else 0.0
     best = current
     after = cost_before
     if out.best_cost < cost_before:
@@ -279,7 +307,8 @@ def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: 
         best = Gains.from_vector(ctrl, vec)
         after = float(out.best_cost)
     res = StageResult(stage, cost_before, after, out.iterations_run, out.evaluations,
-                      out.stopped_reason, wall, rate, out.history_best_cost)
+                      out.stopped_reason, wall, periods, batch.periods_flown,
+                      out.history_best_cost)
     return res, best
 
 
@@ -289,12 +318,13 @@ def tuning_header(settings: TuneSettings, params: SimParams, results: list[Stage
     pso = asdict(settings.pso)
     pso.pop("nonfinite_cost", None)
     wall = sum(r.wall_s for r in results)
-    steps = sum(r.particle_steps_per_s * r.wall_s for r in results)
+    steps = sum(r.periods_flown for r in results)
     return {
         "method": "pso",
         "controller": settings.controller,
         "plant": settings.plant,
         "robust_plants": list(settings.robust_plants),
+        "ceilings": bool(settings.ceilings),
         "date": date or _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "seed": int(settings.seed),
         "workers": int(settings.workers),

@@ -3,7 +3,8 @@
     autopilot tune --controller pid|ibsm [--stage inner|outer|both] [--plant paper|full]
                    [--robust-plant none|paper|full] [--swarm 30] [--iterations 1000]
                    [--patience N] [--seed N] [--workers N] [--gains FILE]
-                   [--bound CH.TERM=LO:HI ...] [--out FILE.yaml] [--json] [--quiet]
+                   [--bound CH.TERM=LO:HI ...] [--no-ceilings] [--out FILE.yaml]
+                   [--json] [--quiet]
 
 Writes a gains file that ``--gains`` accepts.  Bad options exit 2 with a one-line message.
 """
@@ -56,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sim-params", metavar="FILE", help="vehicle YAML to tune against")
     p.add_argument("--bound", action="append", default=[], metavar="CH.TERM=LO:HI",
                    help="override one gain's search range, e.g. roll.kp=5:300 (repeatable)")
+    p.add_argument("--no-ceilings", action="store_true",
+                   help="fly every particle's step tests to the end, even once its ITAE "
+                        "exceeds its personal best (same result, slower; for checking)")
     p.add_argument("--out", metavar="FILE", help="gains file to write "
                    "(default tuned_<controller>.yaml)")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
@@ -102,7 +106,7 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
         return TuneSettings(controller=args.controller, plant=args.plant,
                             stages=STAGE_CHOICES[args.stage], pso=pso, seed=args.seed,
                             workers=args.workers, bounds=bounds,
-                            robust_plants=robust_plants)
+                            robust_plants=robust_plants, ceilings=not args.no_ceilings)
     except ValueError as exc:
         raise OptionError(str(exc)) from None
 
@@ -132,6 +136,7 @@ def summary(result: TuneResult, out: Path) -> dict[str, Any]:
         "cost_after": {k: v["cost_after"] for k, v in stages.items()},
         "iterations_run": sum(s.iterations for s in result.stages),
         "particle_steps_per_s": round(result.particle_steps_per_s),
+        "effective_particle_steps_per_s": round(result.effective_particle_steps_per_s),
         "out": str(out),
     }
 
@@ -186,7 +191,9 @@ def main(argv: list[str] | None = None) -> int:
         for s in result.stages:
             print(f"{settings.controller} {s.stage}: ITAE {s.cost_before:.5g} -> "
                   f"{s.cost_after:.5g} in {s.iterations} iterations ({s.stop_reason}), "
-                  f"{s.wall_s:.1f} s, {s.particle_steps_per_s / 1e6:.2f} M particle-steps/s")
+                  f"{s.wall_s:.1f} s, {s.particle_steps_per_s / 1e6:.2f} M particle-steps/s "
+                  f"flown, {s.effective_particle_steps_per_s / 1e6:.2f} M effective "
+                  f"({100 * s.pruned_fraction:.0f} % cut short by the ceilings)")
         print(f"wrote {out}")
     return 0 if all(math.isfinite(s.cost_after) for s in result.stages) else 1
 
