@@ -23,6 +23,7 @@ from autopilot.control.layout import (
     C_G,
     C_MASS,
     CTRL_PID,
+    CTRL_STATE_SIZE,
     MEAS_SIZE,
     R_YAW,
 )
@@ -225,7 +226,7 @@ def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarra
     The PSO passes each particle's personal best: a cost above it changes nothing.
     """
     x = x0.copy()
-    cstate = np.zeros(8)
+    cstate = np.zeros(CTRL_STATE_SIZE)
     meas = np.zeros(MEAS_SIZE)
     u = np.zeros(4)
     act = np.zeros(4)

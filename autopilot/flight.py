@@ -19,7 +19,7 @@ from autopilot.closed_loop import (
     run_closed_loop,
 )
 from autopilot.control.gains import ControlSettings, Gains, default_gains, pack_control_settings
-from autopilot.control.layout import C_ROLL_TRIM, CTRL_NAMES, CTRL_STATE_SIZE
+from autopilot.control.layout import CTRL_NAMES, CTRL_STATE_SIZE
 from sim.environment import wind_series
 from sim.layout import PLANT_FULL, PLANT_NAMES, STATE_SIZE
 from sim.params import SimParams, pack_nominal_params, pack_plant_params
@@ -58,13 +58,8 @@ class Flight:
             self.gains.setdefault(name, default_gains(name))
         self.plant_kind = PLANT_NAMES[self.plant]
         self.pp = pack_plant_params(self.params)
-        self.cs = pack_control_settings(self.params, self.settings)
+        self.cs = pack_control_settings(self.params, self.settings, self.plant)
         self._nominal = pack_nominal_params(self.params)
-        if self.plant == "full":
-            # The tail rotor's side force needs a standing roll to hover (about -3 deg);
-            # the airframe trim is known from the nominal model, as AHRS_TRIM_X is.
-            trim_x, _ = hover_trim(self._nominal)
-            self.cs[C_ROLL_TRIM] = quat_to_euler(*trim_x[6:10])[0]
         self.x = np.zeros(STATE_SIZE[self.plant_kind])
         self.cstate = np.zeros(CTRL_STATE_SIZE)
         self._gust = np.zeros(3)

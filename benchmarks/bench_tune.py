@@ -24,7 +24,7 @@ from numba import njit
 
 from autopilot.control.gains import default_gains
 from autopilot.control.ibsm import ibsm_control
-from autopilot.control.layout import CTRL_PID, MEAS_SIZE
+from autopilot.control.layout import CTRL_PID, CTRL_STATE_SIZE, MEAS_SIZE
 from autopilot.control.pid import pid_control
 from autopilot.tuning.pso import PsoSettings, minimise
 from autopilot.tuning.step_tests import experiment_costs, make_experiment, stage_indices
@@ -77,7 +77,7 @@ def _control_only(ctrl: int, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
     """The control law alone, on a fixed hover measurement, once per reference row."""
     meas = np.zeros(MEAS_SIZE)
     meas[2] = -5.0
-    cstate = np.zeros(8)
+    cstate = np.zeros(CTRL_STATE_SIZE)
     u = np.zeros(4)
     acc = 0.0
     for i in range(ref.shape[0]):

@@ -69,38 +69,40 @@ def mix(u: np.ndarray, pp: np.ndarray, out: np.ndarray) -> int:
 
     Saturates with attitude over thrust (as ArduPilot's AP_MotorsTri): U1 is moved as
     little as needed to keep every rotor within [0, T_max]; if no U1 fits, roll and pitch
-    are scaled down.  Yaw acts through the servo (B) and is only limited by the tilt
-    range, as on ArduPilot's tri frame.  Returns 1 if anything saturated, else 0.
+    are scaled down by the largest factor that fits (bisection to 1e-6), so the torque
+    that is available is used.  Yaw acts through the servo (B) and is only limited by
+    the tilt range, as on ArduPilot's tri frame.  Returns 1 if anything saturated, else 0.
     """
     kf = pp[P_KF]
     t_max = kf * pp[P_WMAX] * pp[P_WMAX]
     tilt_lim = pp[P_SERVO_LIM]
-    saturated = 0
     u1 = u[0]
-    # Collective direction and the attitude part, by linearity of M^-1.
-    c0, c1, c2, c3 = _col(pp, 0), _col(pp, 1), _col(pp, 2), _col(pp, 3)
-    t1 = t2 = a = b = 0.0
-    for attempt in range(10):
-        frp = 0.5 ** attempt if attempt < 9 else 0.0
-        a0 = _row(pp, 0, frp * u[1], frp * u[2], u[3])
-        a1 = _row(pp, 1, frp * u[1], frp * u[2], u[3])
-        a2 = _row(pp, 2, frp * u[1], frp * u[2], u[3])
-        a3 = _row(pp, 3, frp * u[1], frp * u[2], u[3])
-        b_est = a3 + c3 * u1
-        a_top = math.sqrt(max(t_max * t_max - b_est * b_est, 0.0))
-        lo, hi = -1e30, 1e30
-        lo, hi = _interval(a0, c0, t_max, lo, hi)
-        lo, hi = _interval(a1, c1, t_max, lo, hi)
-        lo, hi = _interval(a2, c2, a_top, lo, hi)
-        if lo <= hi or attempt == 9:
-            u1c = min(max(u1, lo), hi) if lo <= hi else u1
-            if u1c != u1 or attempt > 0:
-                saturated = 1
-            t1 = a0 + c0 * u1c
-            t2 = a1 + c1 * u1c
-            a = a2 + c2 * u1c
-            b = a3 + c3 * u1c
-            break
+    saturated = 0
+    frp = 1.0
+    lo, hi = _u1_interval(pp, u, 1.0, t_max)
+    if lo > hi:
+        saturated = 1
+        lo0, hi0 = _u1_interval(pp, u, 0.0, t_max)
+        if lo0 > hi0:
+            frp = 0.0  # yaw alone does not fit: clamp the rotors below
+        else:
+            f_ok, f_bad = 0.0, 1.0
+            for _ in range(20):
+                mid = 0.5 * (f_ok + f_bad)
+                a, b = _u1_interval(pp, u, mid, t_max)
+                if a <= b:
+                    f_ok = mid
+                else:
+                    f_bad = mid
+            frp = f_ok
+        lo, hi = _u1_interval(pp, u, frp, t_max)
+    u1c = min(max(u1, lo), hi) if lo <= hi else u1
+    if u1c != u1:
+        saturated = 1
+    t1 = _row(pp, 0, frp * u[1], frp * u[2], u[3]) + _col(pp, 0) * u1c
+    t2 = _row(pp, 1, frp * u[1], frp * u[2], u[3]) + _col(pp, 1) * u1c
+    a = _row(pp, 2, frp * u[1], frp * u[2], u[3]) + _col(pp, 2) * u1c
+    b = _row(pp, 3, frp * u[1], frp * u[2], u[3]) + _col(pp, 3) * u1c
     t1 = min(max(t1, 0.0), t_max)
     t2 = min(max(t2, 0.0), t_max)
     a = max(a, 1e-9)
@@ -118,6 +120,24 @@ def mix(u: np.ndarray, pp: np.ndarray, out: np.ndarray) -> int:
     out[2] = math.sqrt(t3 / kf)
     out[3] = tilt
     return saturated
+
+
+@kernel(inline=True)
+def _u1_interval(pp: np.ndarray, u: np.ndarray, frp: float, t_max: float
+                 ) -> tuple[float, float]:
+    """The U1 range (N) keeping every rotor in [0, T_max] with roll and pitch scaled by
+    ``frp``; empty (lo > hi) if there is none."""
+    a0 = _row(pp, 0, frp * u[1], frp * u[2], u[3])
+    a1 = _row(pp, 1, frp * u[1], frp * u[2], u[3])
+    a2 = _row(pp, 2, frp * u[1], frp * u[2], u[3])
+    a3 = _row(pp, 3, frp * u[1], frp * u[2], u[3])
+    b_est = a3 + _col(pp, 3) * u[0]
+    a_top = math.sqrt(max(t_max * t_max - b_est * b_est, 0.0))
+    lo, hi = -1e30, 1e30
+    lo, hi = _interval(a0, _col(pp, 0), t_max, lo, hi)
+    lo, hi = _interval(a1, _col(pp, 1), t_max, lo, hi)
+    lo, hi = _interval(a2, _col(pp, 2), a_top, lo, hi)
+    return lo, hi
 
 
 @kernel(inline=True)

@@ -50,14 +50,40 @@ def test_sat_is_eq29_corrected():
 
 
 def test_tilt_command_rotates_with_heading():
-    """A northward acceleration demand at heading 90 deg becomes a roll, not a pitch."""
-    cs = pack_control_settings(SimParams(), ControlSettings())
+    """Full plant: a northward acceleration demand at heading 90 deg becomes a roll."""
+    cs = pack_control_settings(SimParams(), ControlSettings(), "full")
     u1 = 0.814 * 9.8
     r0, p0 = tilt_from_accel(1.0, 0.0, 0.0, u1, True, cs)
     r90, p90 = tilt_from_accel(1.0, 0.0, math.pi / 2, u1, True, cs)
     assert r0 == pytest.approx(0.0, abs=1e-12) and p0 < 0
     assert p90 == pytest.approx(0.0, abs=1e-12)
     assert r90 == pytest.approx(p0, rel=1e-9)  # facing east, north is to the left
+
+
+def test_paper_plant_commands_ignore_heading():
+    """Paper plant: eqs. 4-5 have psi = 0, so north stays a pitch at any heading."""
+    cs = pack_control_settings(SimParams(), ControlSettings(), "paper")
+    u1 = 0.814 * 9.8
+    assert tilt_from_accel(1.0, 0.0, math.pi / 2, u1, True, cs) == \
+        tilt_from_accel(1.0, 0.0, 0.0, u1, True, cs)
+
+
+@pytest.mark.parametrize("plant", ["paper", "full"])
+@pytest.mark.parametrize("controller", ["pid", "ibsm"])
+@pytest.mark.parametrize("target", [(10.0, 0.0, 5.0, 0.0), (-7.0, 7.0, 8.0, 3.0),
+                                    (20.0, -20.0, 2.0, -2.5)])
+def test_large_steps_arrive_without_flipping(plant, controller, target):
+    """Guided-style position steps of 10-28 m with large yaw changes: the attitude stays
+    near the 30 deg tilt limit (shaped target, no overshoot to 60 deg), the vehicle does
+    not fly away, and it arrives within 10 cm in 30 s."""
+    f = Flight(plant=plant, controller=controller)
+    f.place(0.0, 0.0, 5.0, 0.0)
+    north, east, alt, yaw = target
+    log = _hold(f, north, east, alt, yaw, 30.0)
+    assert np.abs(log[:, 6:8]).max() < math.radians(36.0)
+    err = np.linalg.norm(log[-1, 0:3] - np.array([north, east, -alt]))
+    assert err < 0.10
+    assert -log[:, 2].max() > 1.0  # never dropped near the ground on the way
 
 
 def test_tilt_is_limited():

@@ -6,7 +6,16 @@ import math
 
 import numpy as np
 
-from autopilot.control.layout import C_G, C_MASS, C_TILT_MAX, C_U1_MAX
+from autopilot.control.layout import (
+    C_G,
+    C_HEADING_FRAME,
+    C_MASS,
+    C_TILT_ACC_MAX,
+    C_TILT_MAX,
+    C_TILT_RATE_MAX,
+    C_TILT_TC,
+    C_U1_MAX,
+)
 from sim.jit import kernel
 
 
@@ -51,8 +60,13 @@ def tilt_from_accel(ax: float, ay: float, yaw: float, u1: float, linear: bool,
     """Commanded (roll, pitch) in rad for horizontal acceleration (ax north, ay east).
 
     The command is rotated into the heading frame (DESIGN.md section 4), so non-zero
-    yaw works; at yaw 0 it is eqs. 15-16 (``linear``) or the IBSM arcsine form.
+    yaw works; at yaw 0 it is eqs. 15-16 (``linear``) or the IBSM arcsine form.  On the
+    paper plant (``C_HEADING_FRAME`` 0) it is not: eqs. 4-5 are written for psi = 0, so
+    that plant's thrust never turns with the heading, and rotating the command would
+    turn the position loop's feedback around past 90 deg of yaw.
     """
+    if cs[C_HEADING_FRAME] < 0.5:
+        yaw = 0.0
     m = cs[C_MASS]
     lim = cs[C_TILT_MAX]
     u = max(u1, 0.1 * m * cs[C_G])
@@ -67,3 +81,47 @@ def tilt_from_accel(ax: float, ay: float, yaw: float, u1: float, linear: bool,
         roll = math.asin(clamp(m * a_right / (u * math.cos(pitch)), -math.sin(lim),
                                math.sin(lim)))
     return roll, pitch
+
+
+@kernel
+def sqrt_controller(err: float, p: float, acc_max: float, dt: float) -> float:
+    """Rate (unit/s) that closes ``err`` at gain ``p`` (1/s) near zero and, farther out,
+    no faster than braking at ``acc_max`` (unit/s^2) allows: ArduPilot's sqrt controller.
+    Never asks for more than closes the error within one ``dt``."""
+    lin = acc_max / (p * p)
+    if abs(err) <= lin:
+        out = p * err
+    else:
+        out = math.copysign(math.sqrt(2.0 * acc_max * (abs(err) - 0.5 * lin)), err)
+    return clamp(out, -abs(err) / dt, abs(err) / dt)
+
+
+@kernel(inline=True)
+def shape_tilt(cmd_rad: float, cstate: np.ndarray, i_ang: int, i_rate: int,
+               cs: np.ndarray, dt: float) -> tuple[float, float, float]:
+    """Move one attitude target (``cstate[i_ang]`` rad, rate ``cstate[i_rate]`` rad/s)
+    toward the outer loop's command with bounded angular rate and acceleration.
+
+    Returns the target's (angle rad, rate rad/s, acceleration rad/s^2) for the attitude
+    loop: the commanded angle's rate and acceleration that DESIGN.md section 4 leaves to
+    "a filtered derivative or zero".  As ArduPilot's input shaping (ATC_INPUT_TC,
+    ATC_ACCEL_R_MAX): a stepped tilt command becomes a trajectory the torque limits can
+    fly, so the attitude no longer overshoots to twice the tilt limit when the outer loop
+    reverses it.  ``C_TILT_ACC_MAX`` 0 turns it off (the command is used as a step).
+    """
+    acc_max = cs[C_TILT_ACC_MAX]
+    if acc_max <= 0.0:
+        cstate[i_ang] = cmd_rad
+        cstate[i_rate] = 0.0
+        return cmd_rad, 0.0, 0.0
+    ang = cstate[i_ang]
+    rate = cstate[i_rate]
+    want = sqrt_controller(cmd_rad - ang, 1.0 / cs[C_TILT_TC], acc_max, dt)
+    rmax = cs[C_TILT_RATE_MAX]
+    want = clamp(want, -rmax, rmax)
+    dv = clamp(want - rate, -acc_max * dt, acc_max * dt)
+    new_rate = rate + dv
+    ang += 0.5 * (rate + new_rate) * dt
+    cstate[i_ang] = ang
+    cstate[i_rate] = new_rate
+    return ang, new_rate, dv / dt

@@ -25,6 +25,7 @@ from autopilot.control.layout import (
     C_ACC_FF,
     C_BOUNDARY,
     C_G,
+    C_HEADING_FRAME,
     C_IMAX_ATT,
     C_IMAX_POS,
     C_IXX,
@@ -32,8 +33,12 @@ from autopilot.control.layout import (
     C_IZZ,
     C_MASS,
     C_OUTER,
+    C_ROLL_TRIM,
     C_SIZE,
+    C_TILT_ACC_MAX,
     C_TILT_MAX,
+    C_TILT_RATE_MAX,
+    C_TILT_TC,
     C_U1_MAX,
     C_U2_MAX,
     C_U3_MAX,
@@ -41,7 +46,9 @@ from autopilot.control.layout import (
     CHANNELS,
     GAINS_SIZE,
 )
-from sim.params import SimParams
+from sim.params import SimParams, pack_nominal_params
+from sim.rigid_body import quat_to_euler
+from sim.tricopter import hover_trim
 
 PID_TERMS = ("kp", "ki", "kd")
 IBSM_TERMS = ("lambda", "c", "k1", "k2")
@@ -96,10 +103,33 @@ class ControlSettings:
     integral_limit_pos_m_s2: float = 3.0
     integral_limit_att_rad_s2: float = 5.0
     outer_loop: bool = True
+    # Attitude-target shaping (``common.shape_tilt``); tilt_accel_max 0 turns it off.
+    tilt_accel_max_rad_s2: float = 6.0
+    tilt_rate_max_rad_s: float = 3.0
+    tilt_input_tc_s: float = 0.15
+
+    def __post_init__(self) -> None:
+        for name in ("boundary_width", "tilt_rate_max_rad_s", "tilt_input_tc_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+        for name in ("integral_limit_pos_m_s2", "integral_limit_att_rad_s2",
+                     "tilt_accel_max_rad_s2"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
 
 
-def pack_control_settings(params: SimParams, settings: ControlSettings) -> np.ndarray:
-    """Float64 (C_SIZE,) array for the kernels; the controller's model is nominal."""
+def pack_control_settings(params: SimParams, settings: ControlSettings,
+                          plant: str = "paper") -> np.ndarray:
+    """Float64 (C_SIZE,) array for the kernels; the controller's model is nominal.
+
+    On the ``full`` plant x/y commands turn with the heading (``C_HEADING_FRAME``; the
+    paper plant's eqs. 4-5 are written for psi = 0) and it carries the airframe roll
+    trim: the tail rotor's side force needs a standing roll of about -3 deg to hover,
+    known from the nominal model as ArduPilot's AHRS_TRIM_X is.  Flight and the tuner
+    both build their settings here.
+    """
     a, lim = params.airframe, params.limits
     cs = np.zeros(C_SIZE)
     cs[C_TILT_MAX] = lim.tilt_max_rad
@@ -117,6 +147,13 @@ def pack_control_settings(params: SimParams, settings: ControlSettings) -> np.nd
     cs[C_IYY] = a.iyy_kg_m2
     cs[C_IZZ] = a.izz_kg_m2
     cs[C_G] = a.gravity_m_s2
+    cs[C_TILT_ACC_MAX] = settings.tilt_accel_max_rad_s2
+    cs[C_TILT_RATE_MAX] = settings.tilt_rate_max_rad_s
+    cs[C_TILT_TC] = settings.tilt_input_tc_s
+    if plant == "full":
+        cs[C_HEADING_FRAME] = 1.0
+        trim_x, _ = hover_trim(pack_nominal_params(params))
+        cs[C_ROLL_TRIM] = quat_to_euler(trim_x[6], trim_x[7], trim_x[8], trim_x[9])[0]
     return cs
 
 

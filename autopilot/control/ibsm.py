@@ -5,16 +5,25 @@ z1 = p_d - p, xi = integral of z1, S = (v_d - v) + lambda*xi + c*z1 and
 a_cmd = a_d + lambda*z1 + c*(v_d - v) + K1*sat(S/w) + K2*S  (w = boundary width).
 U1 = m (a_cmd_z + g)/(cos(roll)cos(pitch)); U2..U4 from eqs. 34-36 with a_cmd of the
 attitude channels; x/y give the commanded tilt by the arcsine form, rotated by yaw.
-The commanded roll and pitch are treated as steps: their rates and accelerations are
-taken as zero (yaw uses the reference yaw rate).  Anti-windup: xi is clamped so that
-its contribution lambda*(K1+K2)*xi stays within ``C_IMAX_POS``/``C_IMAX_ATT`` (m/s^2, rad/s^2).
+The commanded roll and pitch come from the shaped attitude target (``common.shape_tilt``)
+with its rate and acceleration (yaw uses the reference yaw rate); in the inner-loop step
+tests (outer loop off) they are steps, with rate and acceleration zero.
+Anti-windup: xi is clamped so that its contribution lambda*(K1+K2)*xi stays within
+``C_IMAX_POS``/``C_IMAX_ATT`` (m/s^2, rad/s^2).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from autopilot.control.common import clamp, sat, thrust_from_accel, tilt_from_accel, wrap_pi
+from autopilot.control.common import (
+    clamp,
+    sat,
+    shape_tilt,
+    thrust_from_accel,
+    tilt_from_accel,
+    wrap_pi,
+)
 from autopilot.control.layout import (
     C_BOUNDARY,
     C_IMAX_ATT,
@@ -63,15 +72,20 @@ def ibsm_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarra
     if cs[C_OUTER] > 0.5:
         ax = _ibsm(0, ref[0] - meas[0], ref[3] - meas[3], ref[6], g, cstate, dt, xp, w)
         ay = _ibsm(1, ref[1] - meas[1], ref[4] - meas[4], ref[7], g, cstate, dt, xp, w)
-        roll_d, pitch_d = tilt_from_accel(ax, ay, yaw, u1, False, cs)
-        roll_d += cs[C_ROLL_TRIM]
+        roll_c, pitch_c = tilt_from_accel(ax, ay, yaw, u1, False, cs)
+        roll_d, roll_rate_d, roll_acc_d = shape_tilt(roll_c + cs[C_ROLL_TRIM], cstate, 6, 8,
+                                                     cs, dt)
+        pitch_d, pitch_rate_d, pitch_acc_d = shape_tilt(pitch_c, cstate, 7, 9, cs, dt)
     else:
         roll_d, pitch_d = ref[R_ROLL], ref[R_PITCH]
-    cstate[6] = roll_d
-    cstate[7] = pitch_d
+        roll_rate_d = pitch_rate_d = roll_acc_d = pitch_acc_d = 0.0
+        cstate[6] = roll_d
+        cstate[7] = pitch_d
+        cstate[8] = 0.0
+        cstate[9] = 0.0
     xa = cs[C_IMAX_ATT]
-    a_r = _ibsm(3, roll_d - roll, -rd, 0.0, g, cstate, dt, xa, w)
-    a_p = _ibsm(4, pitch_d - pitch, -pd, 0.0, g, cstate, dt, xa, w)
+    a_r = _ibsm(3, roll_d - roll, roll_rate_d - rd, roll_acc_d, g, cstate, dt, xa, w)
+    a_p = _ibsm(4, pitch_d - pitch, pitch_rate_d - pd, pitch_acc_d, g, cstate, dt, xa, w)
     a_y = _ibsm(5, wrap_pi(ref[R_YAW] - yaw), ref[R_YAW_RATE] - yd, 0.0, g, cstate, dt, xa, w)
     ixx, iyy, izz = cs[C_IXX], cs[C_IYY], cs[C_IZZ]
     u[0] = u1

@@ -9,8 +9,9 @@ outer loop is off, for inner-loop step tests).
 
 Channels, in eq. 40's order: x (north), y (east), z (altitude, up), roll, pitch, yaw.
 
-Controller state (8): integrators[0:6] (one per channel, error*s), commanded roll[6] and
-pitch[7] of the last step (rad, for logging).
+Controller state (10): integrators[0:6] (one per channel, error*s), the attitude target
+roll[6] and pitch[7] of the last step (rad; what the attitude loop was asked to follow,
+logged and scored), and that target's roll rate[8] and pitch rate[9] (rad/s).
 """
 
 CTRL_PID = 0
@@ -19,7 +20,7 @@ CTRL_NAMES = {"pid": CTRL_PID, "ibsm": CTRL_IBSM}
 
 MEAS_SIZE = 12
 REF_SIZE = 13
-CTRL_STATE_SIZE = 8
+CTRL_STATE_SIZE = 10
 GAINS_SIZE = 24
 CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")
 
@@ -48,4 +49,8 @@ C_IYY = 12
 C_IZZ = 13
 C_G = 14
 C_ROLL_TRIM = 15  # rad, added to the commanded roll (AHRS_TRIM_X-like airframe trim)
-C_SIZE = 16
+C_TILT_ACC_MAX = 16  # rad/s^2, attitude-target shaping; 0 = off
+C_TILT_RATE_MAX = 17  # rad/s
+C_TILT_TC = 18  # s, time constant of the shaping's linear region
+C_HEADING_FRAME = 19  # 1: rotate x/y commands by the yaw (full plant); 0: the paper's psi = 0
+C_SIZE = 20

@@ -2,7 +2,8 @@
 
 Derivative terms use the rate error (reference rate minus measured rate), so a setpoint
 step causes no derivative kick.  Optional acceleration feed-forward (``C_ACC_FF``).  The
-commanded roll and pitch rates are taken as zero in the attitude derivative terms.
+attitude loop follows the shaped attitude target (``common.shape_tilt``): its rate
+enters the derivative terms and its acceleration the feed-forward.
 U1 is divided by cos(roll)cos(pitch) (eq. 11 assumes both cosines are 1).
 Anti-windup: each integrator's contribution is clamped to ``C_IMAX_POS`` (m/s^2) or
 ``C_IMAX_ATT`` (rad/s^2).
@@ -12,7 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from autopilot.control.common import clamp, thrust_from_accel, tilt_from_accel, wrap_pi
+from autopilot.control.common import (
+    clamp,
+    shape_tilt,
+    thrust_from_accel,
+    tilt_from_accel,
+    wrap_pi,
+)
 from autopilot.control.layout import (
     C_ACC_FF,
     C_IMAX_ATT,
@@ -59,15 +66,22 @@ def pid_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarray
     if cs[C_OUTER] > 0.5:
         ax = _pid(0, ref[0] - meas[0], ref[3] - meas[3], g, cstate, dt, imp) + ff * ref[6]
         ay = _pid(1, ref[1] - meas[1], ref[4] - meas[4], g, cstate, dt, imp) + ff * ref[7]
-        roll_d, pitch_d = tilt_from_accel(ax, ay, yaw, u1, True, cs)
-        roll_d += cs[C_ROLL_TRIM]
+        roll_c, pitch_c = tilt_from_accel(ax, ay, yaw, u1, True, cs)
+        roll_d, roll_rate_d, roll_acc_d = shape_tilt(roll_c + cs[C_ROLL_TRIM], cstate, 6, 8,
+                                                     cs, dt)
+        pitch_d, pitch_rate_d, pitch_acc_d = shape_tilt(pitch_c, cstate, 7, 9, cs, dt)
     else:
         roll_d, pitch_d = ref[R_ROLL], ref[R_PITCH]
-    cstate[6] = roll_d
-    cstate[7] = pitch_d
+        roll_rate_d = pitch_rate_d = roll_acc_d = pitch_acc_d = 0.0
+        cstate[6] = roll_d
+        cstate[7] = pitch_d
+        cstate[8] = 0.0
+        cstate[9] = 0.0
     ima = cs[C_IMAX_ATT]
-    a_roll = _pid(3, roll_d - roll, -meas[9], g, cstate, dt, ima)
-    a_pitch = _pid(4, pitch_d - pitch, -meas[10], g, cstate, dt, ima)
+    a_roll = _pid(3, roll_d - roll, roll_rate_d - meas[9], g, cstate, dt, ima) \
+        + ff * roll_acc_d
+    a_pitch = _pid(4, pitch_d - pitch, pitch_rate_d - meas[10], g, cstate, dt, ima) \
+        + ff * pitch_acc_d
     a_yaw = _pid(5, wrap_pi(ref[R_YAW] - yaw), ref[R_YAW_RATE] - meas[11], g, cstate, dt, ima)
     u[0] = u1
     u[1] = clamp(cs[C_IXX] * a_roll, -cs[C_U2_MAX], cs[C_U2_MAX])

@@ -32,7 +32,15 @@ from autopilot.closed_loop import (
     run_closed_loop,
 )
 from autopilot.control.gains import TERMS, ControlSettings, Gains, pack_control_settings
-from autopilot.control.layout import CHANNELS, CTRL_NAMES, R_PITCH, R_ROLL, R_YAW, REF_SIZE
+from autopilot.control.layout import (
+    CHANNELS,
+    CTRL_NAMES,
+    CTRL_STATE_SIZE,
+    R_PITCH,
+    R_ROLL,
+    R_YAW,
+    REF_SIZE,
+)
 from sim.layout import PLANT_FULL, PLANT_NAMES, STATE_SIZE
 from sim.params import SimParams, pack_nominal_params, pack_plant_params
 from sim.tricopter import hover_trim
@@ -155,7 +163,7 @@ def make_experiment(stage: str, controller: str, plant: str = "paper",
     return StepExperiment(
         stage=stage, controller=controller, plant=plant, plant_kind=PLANT_NAMES[plant],
         ctrl_kind=CTRL_NAMES[controller], x0=start_state(plant, params, steps.hover_alt_m),
-        pp=pack_plant_params(params), cs=pack_control_settings(params, control),
+        pp=pack_plant_params(params), cs=pack_control_settings(params, control, plant),
         ref=step_reference(stage, steps, n), dt_s=params.control_dt_s,
         substeps=params.substeps, weights=weights, penalty=steps.penalty)
 
@@ -216,7 +224,7 @@ def fly_step(exp: StepExperiment, gains: Gains) -> tuple[np.ndarray, np.ndarray]
     that diverges stops early, so n may be shorter than ``exp.periods``.
     """
     x = exp.x0.copy()
-    cstate = np.zeros(8)
+    cstate = np.zeros(CTRL_STATE_SIZE)
     log = np.zeros((exp.periods, LOG_SIZE))
     status = np.zeros(3, dtype=np.int64)
     run_closed_loop(exp.plant_kind, exp.ctrl_kind, x, cstate, exp.pp, gains.as_array(),
