@@ -21,6 +21,7 @@ from autopilot.control.common import wrap_pi
 from autopilot.control.ibsm import ibsm_control
 from autopilot.control.layout import (
     C_G,
+    C_GROUND_IDLE,
     C_MASS,
     CTRL_PID,
     CTRL_STATE_SIZE,
@@ -73,7 +74,7 @@ def measure(kind: int, x: np.ndarray, meas: np.ndarray) -> None:
         meas[9], meas[10], meas[11] = rd, pd, yd
 
 
-@kernel
+@kernel(inline=True)
 def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                      pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                      wind: np.ndarray, dt_ctrl: float, n_sub: int, meas: np.ndarray,
@@ -82,8 +83,15 @@ def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
 
     Returns a bit set: 1 = resting on the ground after the step, 2 = the control law
     produced a non-finite command (a level, slightly sub-hover command was flown
-    instead and the integrators were reset).
+    instead and the integrators were reset), 4 = ground idle: resting on the ground
+    (the plant's ground contact holds it, as a weight-on-wheels switch would tell) while
+    the control law asks for less than ``C_GROUND_IDLE`` of the hover thrust, so the
+    rotors spool down to zero and the integrators reset, as ArduPilot does once its land
+    detector trips.  Without it the attitude loop kept the rotors turning after a
+    touchdown in wind (the mixer raises U1 to make torque) and the vehicle hopped and
+    slid for minutes.
     """
+    resting = x[2] >= 0.0 and x[5] == 0.0
     measure(plant, x, meas)
     if ctrl == CTRL_PID:
         pid_control(meas, ref, g, cs, cstate, dt_ctrl, u)
@@ -97,6 +105,12 @@ def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
         u[1] = 0.0
         u[2] = 0.0
         u[3] = 0.0
+        for i in range(cstate.shape[0]):
+            cstate[i] = 0.0
+    if resting and u[0] < cs[C_GROUND_IDLE] * cs[C_MASS] * cs[C_G]:
+        flags |= 4
+        for i in range(4):
+            u[i] = 0.0
         for i in range(cstate.shape[0]):
             cstate[i] = 0.0
     plant_in = u

@@ -2,14 +2,16 @@
 
     .venv/bin/python benchmarks/bench_tune.py [--repeats 5] [--stage-iterations 1000]
                                               [--stage-runs 1] [--skip-stage] [--robust]
+                                              [--compare-ceilings]
 
 A *particle-step* is one control period (2 ms, two RK4 plant steps) of one particle.
 Prints: batch_itae on the paper plant for PID and IBSM, swarm 30, 10 s step test (inner
 stage), median of ``--repeats``; the same on the full plant; a breakdown per control
 period (plant RK4, control law, ITAE bookkeeping, thread scaling, PSO overhead); and the
 wall time of one paper-configuration stage (30 particles, ``--stage-iterations``, no
-patience, paper plant only; ``--robust`` adds the default full-plant robustness term).
-Target: 60 s per stage.
+patience, paper plant only; ``--robust`` adds the default full-plant robustness term;
+``--compare-ceilings`` also runs it without the personal-best ceilings, which fly every
+particle to the end).  Target: 60 s per stage.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from autopilot.tuning.pso import PsoSettings, minimise
 from autopilot.tuning.step_tests import experiment_costs, make_experiment, stage_indices
 from autopilot.tuning.tune import TuneSettings, stage_bounds, tune
 from sim.integrate import make_workspace, rk4_step
+from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.params import SimParams
 
 SWARM = 30
@@ -67,7 +70,10 @@ def _plant_only(kind: int, x0: np.ndarray, u: np.ndarray, pp: np.ndarray, n: int
     wind = np.zeros(3)
     for _ in range(n):
         for _ in range(n_sub):
-            rk4_step(kind, x, u, wind, pp, dt, ws)
+            if kind == PLANT_PAPER:  # as closed_loop_step calls it: the kind a constant
+                rk4_step(PLANT_PAPER, x, u, wind, pp, dt, ws)
+            else:
+                rk4_step(PLANT_FULL, x, u, wind, pp, dt, ws)
     return x[2]
 
 
@@ -146,25 +152,32 @@ def bench_breakdown(repeats: int) -> None:
           f"{abs(c_coarse / c_fine - 1):.1e} (relative)")
 
 
-def bench_stage(iterations: int, runs: int, with_robust: bool) -> None:
+def bench_stage(iterations: int, runs: int, with_robust: bool, compare: bool) -> None:
     print(f"\none stage, swarm {SWARM}, {iterations} iterations, no patience, 10 s at 500 Hz:")
     variants: tuple[tuple[str, ...], ...] = ((), ("full",)) if with_robust else ((),)
+    ceilings = (True, False) if compare else (True,)
     for ctrl in ("pid", "ibsm"):
         for robust in variants:
-            walls = []
-            for _ in range(runs):
-                s = TuneSettings(ctrl, stages=("inner",), robust_plants=robust,
-                                 pso=PsoSettings(swarm_size=SWARM, max_iterations=iterations))
-                t0 = time.perf_counter()
-                r = tune(s, date="bench")
-                walls.append(time.perf_counter() - t0)
-            wall = statistics.median(walls)
-            st = r.stages[0]
-            name = "paper only" if not robust else "paper + full (default)"
-            print(f"  {ctrl:4s} inner, {name:22s}: {wall:7.1f} s wall "
-                  f"({st.particle_steps_per_s / 1e6:.2f} M particle-steps/s, "
-                  f"ITAE {st.cost_before:.4g} -> {st.cost_after:.4g}); "
-                  f"{wall / 60.0:.2f}x the 60 s target")
+            for ceil in ceilings:
+                walls = []
+                for _ in range(runs):
+                    s = TuneSettings(ctrl, stages=("inner",), robust_plants=robust,
+                                     ceilings=ceil,
+                                     pso=PsoSettings(swarm_size=SWARM,
+                                                     max_iterations=iterations))
+                    t0 = time.perf_counter()
+                    r = tune(s, date="bench")
+                    walls.append(time.perf_counter() - t0)
+                wall = statistics.median(walls)
+                st = r.stages[0]
+                name = "paper only" if not robust else "paper + full (default)"
+                name += ", ceilings" if ceil else ", no ceilings"
+                print(f"  {ctrl:4s} inner, {name:34s}: {wall:6.1f} s wall "
+                      f"({st.particle_steps_per_s / 1e6:.2f} M particle-steps/s flown, "
+                      f"{st.effective_particle_steps_per_s / 1e6:.2f} M effective, "
+                      f"{100 * st.pruned_fraction:.0f} % cut short; ITAE "
+                      f"{st.cost_before:.4g} -> {st.cost_after:.4g}); "
+                      f"{wall / 60.0:.2f}x the 60 s target")
 
 
 def main() -> None:
@@ -175,12 +188,14 @@ def main() -> None:
     p.add_argument("--skip-stage", action="store_true")
     p.add_argument("--robust", action="store_true",
                    help="also time the stage with the default full-plant robustness term")
+    p.add_argument("--compare-ceilings", action="store_true",
+                   help="also time each stage without the personal-best ceilings")
     a = p.parse_args()
     bench_batch(a.repeats)
     print(f"numba: {numba.config.NUMBA_NUM_THREADS} threads, {numba.threading_layer()} layer")
     bench_breakdown(a.repeats)
     if not a.skip_stage:
-        bench_stage(a.stage_iterations, a.stage_runs, a.robust)
+        bench_stage(a.stage_iterations, a.stage_runs, a.robust, a.compare_ceilings)
 
 
 if __name__ == "__main__":

@@ -6,12 +6,11 @@ vd_dot = g - cos(phi)cos(theta) U1/m.  Wind acts through a linear drag term.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from sim.jit import kernel
 from sim.params import P_DRAG, P_G, P_IXX, P_IYY, P_IZZ, P_MASS
+from sim.trig import sin_cos
 
 
 @kernel(inline=True)
@@ -24,16 +23,16 @@ def paper_derivative(x: np.ndarray, u: np.ndarray, wind_ned: np.ndarray, pp: np.
     m = pp[P_MASS]
     ixx, iyy, izz = pp[P_IXX], pp[P_IYY], pp[P_IZZ]
     drag = pp[P_DRAG]
-    phi, theta = x[6], x[7]
+    sphi, cphi = sin_cos(x[6])
+    sth, cth = sin_cos(x[7])
     phid, thetad, psid = x[9], x[10], x[11]
     u1 = u[0]
     out[0] = x[3]
     out[1] = x[4]
     out[2] = x[5]
-    out[3] = -math.sin(theta) / m * u1 - drag / m * (x[3] - wind_ned[0])          # eq. 4
-    out[4] = math.sin(phi) * math.cos(theta) / m * u1 - drag / m * (x[4] - wind_ned[1])  # 5
-    out[5] = pp[P_G] - math.cos(phi) * math.cos(theta) / m * u1 \
-        - drag / m * (x[5] - wind_ned[2])                                            # eq. 6
+    out[3] = -sth / m * u1 - drag / m * (x[3] - wind_ned[0])                      # eq. 4
+    out[4] = sphi * cth / m * u1 - drag / m * (x[4] - wind_ned[1])                # eq. 5
+    out[5] = pp[P_G] - cphi * cth / m * u1 - drag / m * (x[5] - wind_ned[2])      # eq. 6
     out[6] = phid
     out[7] = thetad
     out[8] = psid

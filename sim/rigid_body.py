@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from sim.jit import kernel
+from sim.trig import sin_cos
 
 
 @kernel
@@ -46,11 +47,11 @@ def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, 
 def body_rates_to_euler_rates(roll: float, pitch: float, p: float, q: float,
                               r: float) -> tuple[float, float, float]:
     """Euler-angle rates (rad/s) from body rates p, q, r (rad/s) at the given attitude."""
-    cphi, sphi = math.cos(roll), math.sin(roll)
-    cth = math.cos(pitch)
+    sphi, cphi = sin_cos(roll)
+    sth, cth = sin_cos(pitch)
     if abs(cth) < 1e-6:
         cth = 1e-6
-    tth = math.sin(pitch) / cth
+    tth = sth / cth
     return (p + sphi * tth * q + cphi * tth * r, cphi * q - sphi * r, (sphi * q + cphi * r) / cth)
 
 

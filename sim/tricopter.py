@@ -44,6 +44,7 @@ from sim.params import (
     P_WMAX,
 )
 from sim.rigid_body import rigid_body_derivative
+from sim.trig import sin_cos
 
 SPIN_FRONT_RIGHT = 1.0
 SPIN_FRONT_LEFT = -1.0
@@ -197,7 +198,7 @@ def full_derivative(x: np.ndarray, cmd: np.ndarray, wind_ned: np.ndarray, pp: np
     tilt = x[16]
     t1, t2, t3 = kf * w1 * w1, kf * w2 * w2, kf * w3 * w3
     q3_ = km * w3 * w3
-    sd, cd = math.sin(tilt), math.cos(tilt)
+    sd, cd = sin_cos(tilt)
     # Arm moments r x F, plus reaction torques s*Q*n along each rotor axis.
     tx = -L * sa * t1 + L * sa * t2
     ty = L * ca * (t1 + t2) - L * t3 * cd + SPIN_TAIL * q3_ * sd

@@ -83,7 +83,8 @@ def test_large_steps_arrive_without_flipping(plant, controller, target):
     assert np.abs(log[:, 6:8]).max() < math.radians(36.0)
     err = np.linalg.norm(log[-1, 0:3] - np.array([north, east, -alt]))
     assert err < 0.10
-    assert -log[:, 2].max() > 1.0  # never dropped near the ground on the way
+    # Full tilt takes thrust from the vertical: allow a sag, not a fall toward the ground.
+    assert -log[:, 2].max() > 0.4 * alt
 
 
 def test_tilt_is_limited():
@@ -103,3 +104,65 @@ def test_non_finite_gains_do_not_crash_and_are_reported():
     res = f.advance(ref)
     assert res.nonfinite_control == n
     assert np.all(np.isfinite(f.x))
+
+
+def _shaped(cmd_rad: float, steps: int, **settings) -> np.ndarray:
+    """(steps, 3): shape_tilt's (angle, rate, acceleration) toward a held command."""
+    from autopilot.control.common import shape_tilt
+
+    cs = pack_control_settings(SimParams(), ControlSettings(**settings))
+    cstate = np.zeros(10)
+    out = np.array([shape_tilt(cmd_rad, cstate, 6, 8, cs, 0.002) for _ in range(steps)])
+    return out
+
+
+def test_shaped_tilt_target_has_bounded_rate_and_acceleration():
+    s = ControlSettings()
+    out = _shaped(0.5, 1500)
+    assert np.abs(out[:, 2]).max() <= s.tilt_accel_max_rad_s2 + 1e-9
+    assert np.abs(out[:, 1]).max() <= s.tilt_rate_max_rad_s + 1e-9
+    assert out[:, 0].max() <= 0.5 + 1e-6  # no overshoot of the command
+    assert out[-1, 0] == pytest.approx(0.5, abs=1e-4) and abs(out[-1, 1]) < 1e-3
+    # the rate is the derivative of the angle, the acceleration that of the rate
+    np.testing.assert_allclose(np.diff(out[:, 0]) / 0.002,
+                               0.5 * (out[1:, 1] + out[:-1, 1]), atol=1e-9)
+    np.testing.assert_allclose(np.diff(out[:, 1]) / 0.002, out[1:, 2], atol=1e-9)
+
+
+def test_shaping_off_passes_the_command_through():
+    out = _shaped(0.3, 3, tilt_accel_max_rad_s2=0.0)
+    np.testing.assert_array_equal(out, [[0.3, 0.0, 0.0]] * 3)
+
+
+def test_bad_control_settings_are_refused():
+    with pytest.raises(ValueError, match="tilt_input_tc_s"):
+        ControlSettings(tilt_input_tc_s=0.0)
+    with pytest.raises(ValueError, match="tilt_accel_max_rad_s2"):
+        ControlSettings(tilt_accel_max_rad_s2=math.nan)
+
+
+@pytest.mark.parametrize("controller", ["pid", "ibsm"])
+def test_touchdown_in_wind_spools_down_and_stays_put(controller):
+    """Full plant, 4 m/s gusty wind: descend through the ground at 0.5 m/s (as a landing
+    reference does).  After touchdown the rotors stop and the vehicle stays where it
+    touched down, level, instead of hopping and sliding downwind."""
+    from dataclasses import replace
+
+    from sim.environment import wind_from_speed
+
+    params = replace(SimParams(), environment=wind_from_speed(4.0, 45.0))
+    f = Flight(plant="full", controller=controller, params=params,
+               rng=np.random.default_rng(3))
+    f.place(0.0, 0.0, 1.0, 0.0)
+    n = int(round(20.0 / f.dt_s))
+    ref = np.zeros((n, REF_SIZE))
+    ref[:, 2] = np.minimum(-1.0 + 0.5 * f.dt_s * np.arange(1, n + 1), 1.0)  # NED down
+    ref[:, 5] = 0.5
+    log = f.advance(ref).log
+    down = int(np.argmax(log[:, 19] > 0.5))
+    assert 0 < down < int(5.0 / f.dt_s)
+    after = log[down + int(1.0 / f.dt_s):]
+    assert np.all(after[:, 19] > 0.5)  # resting from 1 s after touchdown on
+    assert np.abs(after[:, 13:16]).max() < 1.0  # rotors stopped (rad/s)
+    drift = np.linalg.norm(after[-1, 0:2] - log[down, 0:2])
+    assert drift < 0.05

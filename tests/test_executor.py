@@ -94,3 +94,28 @@ def test_worker_pool() -> None:
     with worker_pool(2) as executor:
         assert isinstance(executor, ProcessPoolExecutor)
         assert executor.submit(shifted_sphere, np.ones((2, 2))).result().tolist() == [2.0, 2.0]
+
+
+def capped_sphere(x: np.ndarray, ceiling: np.ndarray | None = None):
+    """Chunk cost with ceilings: returns (costs, periods) where periods counts rows
+    whose cost stayed at or below the ceiling, and caps the others at ceiling + 1."""
+    cost = np.sum(x**2, axis=1)
+    if ceiling is None:
+        return cost, len(x)
+    over = cost > ceiling
+    return np.where(over, ceiling + 1.0, cost), int(np.sum(~over))
+
+
+def test_ceilings_are_split_with_the_rows_and_periods_add_up(pool) -> None:
+    x = np.arange(30.0).reshape(10, 3) / 10.0
+    ceiling = np.linspace(0.0, 20.0, 10)
+    for executor in (pool, None):
+        batch = make_batch_cost(capped_sphere, executor, n_chunks=3)
+        got = batch(x, ceiling)
+        want, kept = capped_sphere(x, ceiling)
+        np.testing.assert_array_equal(got, want)
+        assert batch.periods_flown == kept
+        batch(x)
+        assert batch.periods_flown == kept + 10
+    with pytest.raises(ValueError, match="ceiling must have shape"):
+        make_batch_cost(capped_sphere, None, 2)(x, ceiling[:3])

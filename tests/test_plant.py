@@ -135,3 +135,26 @@ def test_wind_series_is_seeded_and_has_the_mean():
     assert np.array_equal(a, b)
     assert a[:, 0].mean() == pytest.approx(-3.0, abs=0.3)
     assert a[:, 1].std() == pytest.approx(0.9, rel=0.3)
+
+
+def test_mixer_scales_roll_and_pitch_by_the_largest_factor_that_fits():
+    """No U1 fits the whole attitude demand: roll and pitch are scaled by one factor,
+    the largest at which some U1 keeps every rotor within [0, T_max]."""
+    pp = _params()
+    u = np.array([8.0, 0.8, -0.4, 0.02])  # beyond the rotors' torque authority
+    act = np.zeros(4)
+    assert mix(u, pp, act) == 1
+    back = np.zeros(4)
+    unmix(act[:3], act[3], pp, back)
+    scale = back[1] / u[1]
+    assert 0.5 < scale < 0.999
+    assert back[2] / u[2] == pytest.approx(scale, rel=1e-6)  # roll and pitch alike
+    assert back[3] == pytest.approx(u[3], abs=1e-6)  # yaw kept
+    # a little more of the demand does not fit any more
+    more = np.array([back[0], 1.01 * back[1], 1.01 * back[2], u[3]])
+    act2 = np.zeros(4)
+    assert mix(more, pp, act2) == 1
+    back2 = np.zeros(4)
+    unmix(act2[:3], act2[3], pp, back2)
+    assert back2[1] < 1.01 * back[1] - 1e-6
+    assert np.all(act[:3] <= pp[8] + 1e-9) and np.all(act[:3] >= 0.0)

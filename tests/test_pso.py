@@ -330,3 +330,42 @@ def test_boundary_handling_reflects_or_clamps_never_wraps() -> None:
     uc, vc = _apply_boundary(u, v, lo, hi, "clamp")
     np.testing.assert_allclose(uc, [[1.0, 0.0, 0.5]])
     np.testing.assert_allclose(vc, [[-0.5, 0.4, 0.1]])
+
+
+class CeilingSphere:
+    """Sphere cost that honours ceilings like the ITAE kernel: the sum over dimensions
+    stops once it exceeds the row's ceiling, and that partial sum is returned."""
+
+    def __init__(self) -> None:
+        self.terms_added = 0
+        self.ceilings_seen: list[np.ndarray] = []
+
+    def __call__(self, x: np.ndarray, ceiling: np.ndarray | None = None) -> np.ndarray:
+        ceil = np.full(len(x), np.inf) if ceiling is None else ceiling
+        self.ceilings_seen.append(ceil.copy())
+        out = np.empty(len(x))
+        for i, row in enumerate(x):
+            total = 0.0
+            for v in row:
+                total += v * v
+                self.terms_added += 1
+                if total > ceil[i]:
+                    break
+            out[i] = total
+        return out
+
+
+def test_ceilings_give_the_identical_run_with_less_work() -> None:
+    settings = PsoSettings(swarm_size=12, max_iterations=60)
+    exact = CeilingSphere()
+    pruned = CeilingSphere()
+    a = minimise(exact, BOX, settings, np.random.default_rng(4))
+    b = minimise(pruned, BOX, settings, np.random.default_rng(4), ceilings=True)
+    assert b.best_cost == a.best_cost
+    np.testing.assert_array_equal(b.best_position, a.best_position)
+    np.testing.assert_array_equal(b.history_best_cost, a.history_best_cost)
+    assert pruned.terms_added < 0.9 * exact.terms_added
+    # first iteration: no personal best yet; later: each particle's own best so far
+    assert np.all(np.isinf(pruned.ceilings_seen[0]))
+    assert np.all(np.isfinite(pruned.ceilings_seen[-1]))
+    assert all(np.all(np.isinf(c)) for c in exact.ceilings_seen)

@@ -20,6 +20,7 @@ from autopilot.tuning.step_tests import (
     COMBINED,
     expand,
     experiment_costs,
+    experiment_costs_flown,
     experiment_per_channel,
     fly_step,
     make_experiment,
@@ -225,3 +226,29 @@ def test_robust_cost_adds_the_full_plant_stage_and_combined_tests():
     sub = hand.as_array()[stage_indices("pid", "inner")][None, :]
     parts = sum(experiment_costs(e, hand.as_array()[None, :])[0] for e in fn.keywords["exps"])
     assert fn(sub)[0] == pytest.approx(parts, rel=1e-12)
+
+
+@pytest.mark.parametrize("plant", ["paper", "full"])
+def test_itae_ceiling_stops_a_run_above_it_and_leaves_others_exact(plant):
+    exp = make_experiment("inner", "ibsm", plant)
+    g = default_gains("ibsm").as_array()
+    swarm = np.vstack((g, 0.6 * g))
+    exact, flown_all = experiment_costs_flown(exp, swarm)
+    assert flown_all == 2 * exp.periods
+    ceiling = np.array([2.0 * exact[0], 0.5 * exact[1]])
+    got, flown = experiment_costs_flown(exp, swarm, ceiling)
+    assert got[0] == exact[0]  # below its ceiling: bit-for-bit the full cost
+    assert ceiling[1] < got[1] <= exact[1]  # cut short: a lower bound above the ceiling
+    assert exp.periods < flown < 2 * exp.periods
+
+
+def test_tuning_with_ceilings_is_identical_to_without():
+    s = PsoSettings(swarm_size=8, max_iterations=12)
+    runs = [tune(TuneSettings("ibsm", pso=s, seed=5, robust_plants=("full",), ceilings=c),
+                 date="test") for c in (True, False)]
+    assert runs[0].gains.values == runs[1].gains.values
+    for a, b in zip(runs[0].stages, runs[1].stages, strict=True):
+        assert a.cost_after == b.cost_after
+        np.testing.assert_array_equal(a.history, b.history)
+        assert a.periods_flown < b.periods_flown == b.evaluations * b.periods_per_evaluation
+        assert 0.0 < a.pruned_fraction < 1.0 and b.pruned_fraction == 0.0

@@ -9,6 +9,8 @@ import numpy as np
 from autopilot.control.layout import (
     C_G,
     C_HEADING_FRAME,
+    C_LEASH_XY,
+    C_LEASH_Z,
     C_MASS,
     C_TILT_ACC_MAX,
     C_TILT_MAX,
@@ -17,6 +19,7 @@ from autopilot.control.layout import (
     C_U1_MAX,
 )
 from sim.jit import kernel
+from sim.trig import sin_cos
 
 
 @kernel
@@ -48,7 +51,7 @@ def sat(s: float) -> float:
 @kernel(inline=True)
 def thrust_from_accel(a_up: float, roll: float, pitch: float, cs: np.ndarray) -> float:
     """U1 (N) giving vertical acceleration ``a_up`` (m/s^2) at the present tilt, limited."""
-    c = math.cos(roll) * math.cos(pitch)
+    c = sin_cos(roll)[1] * sin_cos(pitch)[1]
     if c < 0.5:
         c = 0.5
     return clamp(cs[C_MASS] * (a_up + cs[C_G]) / c, 0.0, cs[C_U1_MAX])
@@ -125,3 +128,36 @@ def shape_tilt(cmd_rad: float, cstate: np.ndarray, i_ang: int, i_rate: int,
     cstate[i_ang] = ang
     cstate[i_rate] = new_rate
     return ang, new_rate, dv / dt
+
+
+@kernel(inline=True)
+def leashed_errors(ref: np.ndarray, meas: np.ndarray, cs: np.ndarray
+                   ) -> tuple[float, float, float, float, float]:
+    """Position errors (north m, east m, up m) with the leash applied, and whether the
+    horizontal and vertical integrators may run (1.0) or hold (0.0).
+
+    As ArduPilot's position controller limits its error to a leash (and PX4 its
+    velocity setpoint), a far target is approached as if it were at most ``C_LEASH_XY``
+    m away horizontally (direction kept) and ``C_LEASH_Z`` m vertically.  While the
+    leash holds, the integrators hold too (conditional integration), or the long
+    approach would wind them up.  The 1 m steps of the tuning tests and the small
+    errors of a smooth mission never reach it; a 20 m guided jump then flies at a
+    bounded speed instead of overshooting by metres.
+    """
+    ex = ref[0] - meas[0]
+    ey = ref[1] - meas[1]
+    ez = meas[2] - ref[2]
+    run_xy = 1.0
+    run_z = 1.0
+    lxy = cs[C_LEASH_XY]
+    if lxy > 0.0:
+        d = math.sqrt(ex * ex + ey * ey)
+        if d > lxy:
+            ex *= lxy / d
+            ey *= lxy / d
+            run_xy = 0.0
+    lz = cs[C_LEASH_Z]
+    if lz > 0.0 and abs(ez) > lz:
+        ez = clamp(ez, -lz, lz)
+        run_z = 0.0
+    return ex, ey, ez, run_xy, run_z

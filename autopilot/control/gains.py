@@ -25,12 +25,15 @@ from autopilot.control.layout import (
     C_ACC_FF,
     C_BOUNDARY,
     C_G,
+    C_GROUND_IDLE,
     C_HEADING_FRAME,
     C_IMAX_ATT,
     C_IMAX_POS,
     C_IXX,
     C_IYY,
     C_IZZ,
+    C_LEASH_XY,
+    C_LEASH_Z,
     C_MASS,
     C_OUTER,
     C_ROLL_TRIM,
@@ -107,6 +110,12 @@ class ControlSettings:
     tilt_accel_max_rad_s2: float = 6.0
     tilt_rate_max_rad_s: float = 3.0
     tilt_input_tc_s: float = 0.15
+    # Position error leash (``common.leashed_errors``); 0 turns it off.
+    leash_xy_m: float = 2.0
+    leash_z_m: float = 2.0
+    # Resting on the ground and asked for less than this fraction of the hover thrust:
+    # the rotors stop and the integrators reset (``closed_loop.closed_loop_step``).
+    ground_idle_thrust_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("boundary_width", "tilt_rate_max_rad_s", "tilt_input_tc_s"):
@@ -114,7 +123,8 @@ class ControlSettings:
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {v!r}")
         for name in ("integral_limit_pos_m_s2", "integral_limit_att_rad_s2",
-                     "tilt_accel_max_rad_s2"):
+                     "tilt_accel_max_rad_s2", "leash_xy_m", "leash_z_m",
+                     "ground_idle_thrust_fraction"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
@@ -150,6 +160,9 @@ def pack_control_settings(params: SimParams, settings: ControlSettings,
     cs[C_TILT_ACC_MAX] = settings.tilt_accel_max_rad_s2
     cs[C_TILT_RATE_MAX] = settings.tilt_rate_max_rad_s
     cs[C_TILT_TC] = settings.tilt_input_tc_s
+    cs[C_LEASH_XY] = settings.leash_xy_m
+    cs[C_LEASH_Z] = settings.leash_z_m
+    cs[C_GROUND_IDLE] = settings.ground_idle_thrust_fraction
     if plant == "full":
         cs[C_HEADING_FRAME] = 1.0
         trim_x, _ = hover_trim(pack_nominal_params(params))

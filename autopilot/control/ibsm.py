@@ -18,6 +18,7 @@ import numpy as np
 
 from autopilot.control.common import (
     clamp,
+    leashed_errors,
     sat,
     shape_tilt,
     thrust_from_accel,
@@ -67,11 +68,12 @@ def ibsm_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarra
     rd, pd, yd = meas[9], meas[10], meas[11]
     w = cs[C_BOUNDARY]
     xp = cs[C_IMAX_POS]
-    a_up = _ibsm(2, -ref[2] + meas[2], -ref[5] + meas[5], -ref[8], g, cstate, dt, xp, w)
+    ex, ey, ez, run_xy, run_z = leashed_errors(ref, meas, cs)
+    a_up = _ibsm(2, ez, -ref[5] + meas[5], -ref[8], g, cstate, run_z * dt, xp, w)
     u1 = thrust_from_accel(a_up, roll, pitch, cs)
     if cs[C_OUTER] > 0.5:
-        ax = _ibsm(0, ref[0] - meas[0], ref[3] - meas[3], ref[6], g, cstate, dt, xp, w)
-        ay = _ibsm(1, ref[1] - meas[1], ref[4] - meas[4], ref[7], g, cstate, dt, xp, w)
+        ax = _ibsm(0, ex, ref[3] - meas[3], ref[6], g, cstate, run_xy * dt, xp, w)
+        ay = _ibsm(1, ey, ref[4] - meas[4], ref[7], g, cstate, run_xy * dt, xp, w)
         roll_c, pitch_c = tilt_from_accel(ax, ay, yaw, u1, False, cs)
         roll_d, roll_rate_d, roll_acc_d = shape_tilt(roll_c + cs[C_ROLL_TRIM], cstate, 6, 8,
                                                      cs, dt)

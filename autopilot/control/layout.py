@@ -53,4 +53,7 @@ C_TILT_ACC_MAX = 16  # rad/s^2, attitude-target shaping; 0 = off
 C_TILT_RATE_MAX = 17  # rad/s
 C_TILT_TC = 18  # s, time constant of the shaping's linear region
 C_HEADING_FRAME = 19  # 1: rotate x/y commands by the yaw (full plant); 0: the paper's psi = 0
-C_SIZE = 20
+C_LEASH_XY = 20  # m, horizontal position error limit (ArduPilot's leash); 0 = off
+C_LEASH_Z = 21  # m, vertical position error limit; 0 = off
+C_GROUND_IDLE = 22  # fraction of m*g below which a vehicle resting on the ground idles
+C_SIZE = 23

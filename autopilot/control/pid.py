@@ -15,6 +15,7 @@ import numpy as np
 
 from autopilot.control.common import (
     clamp,
+    leashed_errors,
     shape_tilt,
     thrust_from_accel,
     tilt_from_accel,
@@ -61,11 +62,12 @@ def pid_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarray
     ff = cs[C_ACC_FF]
     imp = cs[C_IMAX_POS]
     # Altitude (paper axes: up is -z_ned).
-    a_up = _pid(2, -ref[2] + meas[2], -ref[5] + meas[5], g, cstate, dt, imp) - ff * ref[8]
+    ex, ey, ez, run_xy, run_z = leashed_errors(ref, meas, cs)
+    a_up = _pid(2, ez, -ref[5] + meas[5], g, cstate, run_z * dt, imp) - ff * ref[8]
     u1 = thrust_from_accel(a_up, roll, pitch, cs)
     if cs[C_OUTER] > 0.5:
-        ax = _pid(0, ref[0] - meas[0], ref[3] - meas[3], g, cstate, dt, imp) + ff * ref[6]
-        ay = _pid(1, ref[1] - meas[1], ref[4] - meas[4], g, cstate, dt, imp) + ff * ref[7]
+        ax = _pid(0, ex, ref[3] - meas[3], g, cstate, run_xy * dt, imp) + ff * ref[6]
+        ay = _pid(1, ey, ref[4] - meas[4], g, cstate, run_xy * dt, imp) + ff * ref[7]
         roll_c, pitch_c = tilt_from_accel(ax, ay, yaw, u1, True, cs)
         roll_d, roll_rate_d, roll_acc_d = shape_tilt(roll_c + cs[C_ROLL_TRIM], cstate, 6, 8,
                                                      cs, dt)

@@ -5,27 +5,32 @@ pid:
     plant: paper
     robust_plants:
     - full
-    date: '2026-12-13T08:51:32Z'
+    ceilings: true
+    date: '2026-12-13T10:41:44Z'
     seed: 0
     workers: 1
     stages:
       inner:
-        cost_before: 16.8961
-        cost_after: 12.4435
-        iterations: 941
-        evaluations: 28230
+        cost_before: 14.471
+        cost_after: 10.1113
+        iterations: 815
+        evaluations: 24450
         stop_reason: patience
-        wall_s: 451.56
-        particle_steps_per_s: 937749
+        wall_s: 120.17
+        particle_steps_per_s: 3045854
+        effective_particle_steps_per_s: 3052047
+        pruned_fraction: 0.002
       outer:
-        cost_before: 224.006
-        cost_after: 16.1021
-        iterations: 786
-        evaluations: 23580
+        cost_before: 23.2094
+        cost_after: 9.37852
+        iterations: 671
+        evaluations: 20130
         stop_reason: patience
-        wall_s: 331.45
-        particle_steps_per_s: 1067120
-    particle_steps_per_s: 992512
+        wall_s: 88.24
+        particle_steps_per_s: 3290657
+        effective_particle_steps_per_s: 3421792
+        pruned_fraction: 0.0383
+    particle_steps_per_s: 3149507
     pso:
       swarm_size: 30
       max_iterations: 1000
@@ -52,29 +57,34 @@ pid:
       boundary_width: 1.0
       integral_limit_pos_m_s2: 3.0
       integral_limit_att_rad_s2: 5.0
+      tilt_accel_max_rad_s2: 6.0
+      tilt_rate_max_rad_s: 3.0
+      tilt_input_tc_s: 0.15
+      leash_xy_m: 2.0
+      leash_z_m: 2.0
     control_dt_s: 0.002
     bounds_overrides: {}
   x:
-    kp: 3.9737
+    kp: 7.12645
     ki: 0.25
-    kd: 1.82368
+    kd: 4.22513
   y:
-    kp: 3.01189
-    ki: 1.0
-    kd: 1.75
+    kp: 8.0
+    ki: 0.25
+    kd: 4.79843
   z:
-    kp: 13.3048
+    kp: 13.5831
     ki: 12.0
-    kd: 4.54103
+    kd: 4.56244
   roll:
-    kp: 136.256
+    kp: 99.1261
     ki: 5.0
     kd: 9.0
   pitch:
-    kp: 75.9439
+    kp: 88.1262
     ki: 5.0
     kd: 9.0
   yaw:
     kp: 80.0
     ki: 2.5
-    kd: 23.0079
+    kd: 16.3796
