@@ -252,3 +252,20 @@ def test_tuning_with_ceilings_is_identical_to_without():
         np.testing.assert_array_equal(a.history, b.history)
         assert a.periods_flown < b.periods_flown == b.evaluations * b.periods_per_evaluation
         assert 0.0 < a.pruned_fraction < 1.0 and b.pruned_fraction == 0.0
+
+
+@pytest.mark.parametrize("ctrl", ["pid", "ibsm"])
+def test_shipped_gains_are_pso_tuned_and_beat_the_hand_gains(ctrl):
+    """The shipped gains are the PSO's (paper plant, Table 1 swarm and iterations, run to
+    the stop rule) and their step-test ITAE is lower than the hand gains' on both plants."""
+    shipped = default_gains(ctrl)
+    head = shipped.tuning
+    assert head["method"] == "pso" and head["controller"] == ctrl
+    assert head["plant"] == "paper" and head["seed"] == 0
+    assert head["pso"]["swarm_size"] == 30 and head["pso"]["max_iterations"] == 1000
+    for stage in ("inner", "outer"):
+        st = head["stages"][stage]
+        assert st["cost_after"] < st["cost_before"]
+        assert st["stop_reason"] in ("patience", "max_iterations")
+    for plant in ("paper", "full"):
+        assert total_itae(shipped, plant) < total_itae(hand_gains(ctrl), plant)

@@ -6,7 +6,7 @@ ibsm:
     robust_plants:
     - full
     ceilings: true
-    date: '2026-12-13T10:38:14Z'
+    date: '2026-12-13T10:55:55Z'
     seed: 0
     workers: 1
     stages:
@@ -16,9 +16,9 @@ ibsm:
         iterations: 961
         evaluations: 28830
         stop_reason: patience
-        wall_s: 98.76
-        particle_steps_per_s: 3728232
-        effective_particle_steps_per_s: 4378950
+        wall_s: 92.0
+        particle_steps_per_s: 4002216
+        effective_particle_steps_per_s: 4700755
         pruned_fraction: 0.1486
       outer:
         cost_before: 16.1411
@@ -26,11 +26,11 @@ ibsm:
         iterations: 1000
         evaluations: 30000
         stop_reason: max_iterations
-        wall_s: 124.97
-        particle_steps_per_s: 2934883
-        effective_particle_steps_per_s: 3600807
+        wall_s: 115.17
+        particle_steps_per_s: 3184762
+        effective_particle_steps_per_s: 3907384
         pruned_fraction: 0.1849
-    particle_steps_per_s: 3285077
+    particle_steps_per_s: 3547774
     pso:
       swarm_size: 30
       max_iterations: 1000
@@ -62,6 +62,7 @@ ibsm:
       tilt_input_tc_s: 0.15
       leash_xy_m: 2.0
       leash_z_m: 2.0
+      ground_idle_thrust_fraction: 0.5
     control_dt_s: 0.002
     bounds_overrides: {}
   x:

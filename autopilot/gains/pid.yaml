@@ -6,7 +6,7 @@ pid:
     robust_plants:
     - full
     ceilings: true
-    date: '2026-12-13T10:41:44Z'
+    date: '2026-12-13T10:59:01Z'
     seed: 0
     workers: 1
     stages:
@@ -16,9 +16,9 @@ pid:
         iterations: 815
         evaluations: 24450
         stop_reason: patience
-        wall_s: 120.17
-        particle_steps_per_s: 3045854
-        effective_particle_steps_per_s: 3052047
+        wall_s: 103.85
+        particle_steps_per_s: 3524510
+        effective_particle_steps_per_s: 3531677
         pruned_fraction: 0.002
       outer:
         cost_before: 23.2094
@@ -26,11 +26,11 @@ pid:
         iterations: 671
         evaluations: 20130
         stop_reason: patience
-        wall_s: 88.24
-        particle_steps_per_s: 3290657
-        effective_particle_steps_per_s: 3421792
+        wall_s: 81.44
+        particle_steps_per_s: 3565442
+        effective_particle_steps_per_s: 3707528
         pruned_fraction: 0.0383
-    particle_steps_per_s: 3149507
+    particle_steps_per_s: 3542502
     pso:
       swarm_size: 30
       max_iterations: 1000
@@ -62,6 +62,7 @@ pid:
       tilt_input_tc_s: 0.15
       leash_xy_m: 2.0
       leash_z_m: 2.0
+      ground_idle_thrust_fraction: 0.5
     control_dt_s: 0.002
     bounds_overrides: {}
   x:
