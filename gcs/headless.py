@@ -26,8 +26,6 @@ from gcs.tlog import default_tlog_path
 CONNECT_TIMEOUT_S = 10.0
 TRANSFER_TIMEOUT_S = 30.0
 COMMAND_TIMEOUT_S = 5.0
-UNARMABLE_MODES = ("RTL", "LAND")  # ArduCopter will not arm in these
-ARM_MODE = "LOITER"
 
 
 class CliError(Exception):
@@ -87,9 +85,10 @@ def _upload(link: VehicleLink, mission: Mission) -> int:
     return handle.progress[1]
 
 
-def _must(link: VehicleLink, handle, what: str) -> None:  # noqa: ANN001 - a handle
+def _must(link: VehicleLink, handle, what: str,  # noqa: ANN001 - a handle
+          timeout_s: float = COMMAND_TIMEOUT_S) -> None:
     """Wait for a command or parameter set; CliError with the vehicle's reason if refused."""
-    if not handle.wait(COMMAND_TIMEOUT_S):
+    if not handle.wait(timeout_s):
         raise CliError(f"{what}: no answer from the vehicle")
     if not handle.accepted:
         time.sleep(0.1)  # the vehicle's STATUSTEXT saying why may trail the ACK
@@ -191,10 +190,7 @@ def cmd_fly(args) -> int:  # noqa: ANN001
             raise CliError("the vehicle is armed: land and disarm it first")
         _must(link, link.set_controller(args.controller), "set CTRL_TYPE")
         _upload(link, mission)
-        if link.fresh_snapshot().mode in UNARMABLE_MODES:
-            _must(link, link.set_mode(ARM_MODE), f"mode {ARM_MODE}")
-        _must(link, link.arm(), "arm")
-        _must(link, link.start_mission(), "start mission")
+        _must(link, link.fly_mission(), "fly mission (AUTO, arm)", 2 * COMMAND_TIMEOUT_S)
         landed, reason = _wait_flight(link, default_time_limit(mission))
         completed = landed and _mission_done(link)
         reached = len(link.fresh_snapshot().reached)

@@ -414,6 +414,30 @@ class VehicleLink:
             self.state.forget_mission_progress()
             return self.command("start mission", mavlink2.MAV_CMD_MISSION_START, 0.0, 0.0)
 
+    def fly_mission(self) -> CommandHandle:
+        """AUTO, then arm: the vehicle starts the uploaded mission as it arms.
+
+        One step from disarmed to flying (as arming in AUTO on ArduCopter with
+        AUTO_OPTIONS, or in Mission mode on PX4), so no MISSION_START can be lost while
+        the vehicle's auto-disarm timer runs: at 100x its 10 s are 0.1 s of wall time.
+        """
+        with self._lock:
+            self._legs_done.clear()
+            self.state.forget_mission_progress()
+        done = CommandHandle("fly mission", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,))
+
+        def after_auto(h: CommandHandle) -> None:
+            if not h.accepted:
+                done.finish(h.result, h.error)
+                self._log("error", f"fly mission: {h.message}")
+                return
+            self.command("arm", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0,
+                         on_done=lambda t: done.finish(t.result, t.error))
+
+        self.command("mode AUTO", CMD_DO_SET_MODE, CUSTOM_MODE_FLAG,
+                     float(mode_number("AUTO")), on_done=after_auto)
+        return done
+
     def land(self) -> CommandHandle:
         return self.command("land", mavlink2.MAV_CMD_NAV_LAND, 0, 0, 0, float("nan"))
 

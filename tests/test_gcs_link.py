@@ -411,3 +411,25 @@ def test_metrics_use_the_last_flight_only():
         msgs.append(wire(mav.local_position_ned_encode(t + 50, 0, 0, 0, 0, 0, 0)))
     m = flight_metrics(track_from_messages(msgs))
     assert m["max_error_m"] == pytest.approx(0.01, rel=1e-5)
+
+
+def test_fly_mission_enters_auto_then_arms(rig):
+    """One step from disarmed to flying: DO_SET_MODE AUTO, and only once it is accepted,
+    ARM (the vehicle starts the mission as it arms; no MISSION_START to lose)."""
+    done = rig.link.fly_mission()
+    rig.run(0.3)
+    assert done.accepted
+    assert rig.vehicle.custom_mode == MODES["AUTO"] and rig.vehicle.armed
+    cmds = [m.command for m in rig.vehicle.commands]
+    assert cmds.index(R.MAV_CMD_DO_SET_MODE) < cmds.index(R.MAV_CMD_COMPONENT_ARM_DISARM)
+    assert R.MAV_CMD_MISSION_START not in cmds
+
+
+def test_fly_mission_does_not_arm_when_auto_is_refused(tmp_path):
+    r = Rig(tmp_path, refuse={R.MAV_CMD_DO_SET_MODE: R.MAV_RESULT_DENIED})
+    r.run(0.2)
+    done = r.link.fly_mission()
+    r.run(0.3)
+    assert done.done and not done.accepted
+    assert not r.vehicle.armed
+    assert R.MAV_CMD_COMPONENT_ARM_DISARM not in [m.command for m in r.vehicle.commands]
