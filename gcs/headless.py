@@ -72,6 +72,9 @@ def open_link(url: str, tlog: str | Path | None,
         bad = stats.bad_signatures if stats is not None else 0
         hint = (f"; {bad} messages had a bad signature: is the key the vehicle's?" if bad
                 else "")
+        if link.unsigned_dropped:
+            hint += (f"; ignored {link.unsigned_dropped} unsigned messages: is the vehicle "
+                     "started with the same --signing-key-file?")
         raise CliError(f"no vehicle heartbeat on {url} within {timeout_s:g} s "
                        f"(is `autopilot` running and sending there?){hint}")
     link.wait_until(lambda: link.clock_estimate.measured, 2.0)  # its --speedup, for pacing

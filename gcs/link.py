@@ -3,8 +3,9 @@ commands.
 
 It owns the transport (``autopilot.mavlink.transport.UdpLinks``, default
 ``udpin:127.0.0.1:14550``: it listens and learns the vehicle as its peer; with
-``signing_key``, 32 bytes, everything it sends is MAVLink 2 signed and badly signed or
-replayed messages are dropped, counted in ``link_stats.bad_signatures``), sends its own
+``signing_key``, 32 bytes, everything it sends is MAVLink 2 signed, badly signed or
+replayed messages are dropped, counted in ``link_stats.bad_signatures``, and unsigned
+ones are ignored but for RADIO_STATUS, counted in ``unsigned_dropped``), sends its own
 HEARTBEAT (MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID) at 1 Hz of wall time, as every ground
 station does (the vehicle counts its link timeouts in wall seconds), tracks the vehicle
 (``gcs.vehicle_state``), transfers missions (``gcs.mission_transfer``), runs commands with
@@ -106,6 +107,7 @@ class VehicleLink:
         self._idle_s = idle_s
         self._snapshot_period_s = 1.0 / snapshot_hz
         self.signing = signing_key is not None
+        self.unsigned_dropped = 0  # messages ignored for want of a signature (keyed link)
         self._transport = transport if transport is not None else UdpLinks(
             [url], sysid=sysid, compid=compid, signing_key=signing_key)
         self._tlog = TlogWriter(tlog_path) if tlog_path is not None else None
@@ -206,7 +208,12 @@ class VehicleLink:
                 return
             now = self._clock() if now_s is None else now_s
             self.steps += 1
+            trusted = getattr(self._transport, "trusted", None)
             for peer, msg in self._transport.receive():
+                if self.signing and trusted is not None and not trusted(msg) \
+                        and msg.get_type() != "RADIO_STATUS":
+                    self._drop_unsigned(msg)
+                    continue
                 self._on_message(peer, msg, now)
             self._timers(now)
             events, self._events = self._events, []
@@ -245,6 +252,15 @@ class VehicleLink:
 
     def _target(self) -> tuple[int, int]:
         return (self.state.sysid or 1, self.state.compid or 1)
+
+    def _drop_unsigned(self, msg: Message) -> None:
+        """A keyed link ignores unsigned messages (MAVLink's advice: only RADIO_STATUS may
+        pass), so a spoofed vehicle cannot feed it telemetry; they are still logged."""
+        self._record(msg)
+        self.unsigned_dropped += 1
+        if self.unsigned_dropped == 1:
+            self._log("warning", "signing on: ignoring unsigned messages (is the vehicle "
+                                 "started with the same --signing-key-file?)")
 
     def _on_message(self, peer: Any, msg: Message, now: float) -> None:
         self._record(msg)

@@ -728,3 +728,20 @@ def test_launcher_gives_the_key_to_the_vehicle(tmp_path):
     assert proc.returncode == 2 and "no such folder" in proc.stderr  # the GCS ran, and quit
     (log,) = tmp_path.glob("autopilot-*.log")
     assert "signing on" in log.read_text()
+
+
+def test_keyed_gcs_ignores_an_unsigned_vehicle(tmp_path):
+    """A GCS with a key does not take telemetry that nobody signed: against a vehicle
+    without the key it hears no trusted heartbeat and says why, in one line."""
+    key_file = tmp_path / "key.hex"
+    key_file.write_text("5a" * 32 + "\n")
+    port = free_udp_port()
+    ap = Autopilot(port, 20.0, tmp_path / "autopilot.log").start()
+    try:
+        url = ["--connect", f"udpin:127.0.0.1:{port}", "--connect-timeout", "2"]
+        square = str(ROOT / "missions" / "square.yaml")
+        one_line_error(gcs_cli("upload", square, *url, "--signing-key-file", str(key_file)),
+                       "unsigned messages")
+        assert gcs_cli("upload", square, *url).returncode == 0  # unkeyed: fine
+    finally:
+        ap.stop()
