@@ -408,19 +408,29 @@ class VehicleLink:
 
     def takeoff(self, alt_m: float = 3.0) -> CommandHandle:
         """GUIDED (as ArduCopter needs), then NAV_TAKEOFF to ``alt_m`` above home."""
-        done = CommandHandle("takeoff", mavlink2.MAV_CMD_NAV_TAKEOFF, (alt_m,))
-
-        def after_guided(h: CommandHandle) -> None:
-            if not h.accepted:
-                done.finish(h.result, h.error)
-                self._log("error", f"takeoff: {h.message}")
-                return
-            self.command("takeoff", mavlink2.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, float("nan"),
-                         0, 0, alt_m, on_done=lambda t: done.finish(t.result, t.error))
         if self.state.mode == "GUIDED":
             return self.command("takeoff", mavlink2.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0,
                                 alt_m)
-        self.command("mode GUIDED", CMD_DO_SET_MODE, CUSTOM_MODE_FLAG, 4.0, on_done=after_guided)
+        done = CommandHandle("takeoff", mavlink2.MAV_CMD_NAV_TAKEOFF, (alt_m,))
+        return self._in_mode_then("GUIDED", done, "takeoff", mavlink2.MAV_CMD_NAV_TAKEOFF,
+                                  0, 0, 0, float("nan"), 0, 0, alt_m)
+
+    def _in_mode_then(self, mode: str, done: CommandHandle, label: str, command: int,
+                      *params: float) -> CommandHandle:
+        """DO_SET_MODE ``mode``, then, once it is accepted, ``command`` (logged as
+        ``label``); ``done`` finishes with that command's result, or with the mode
+        change's refusal (logged)."""
+
+        def after_mode(h: CommandHandle) -> None:
+            if not h.accepted:
+                done.finish(h.result, h.error)
+                self._log("error", f"{done.label}: {h.message}")
+                return
+            self.command(label, command, *params,
+                         on_done=lambda t: done.finish(t.result, t.error))
+
+        self.command(f"mode {mode}", CMD_DO_SET_MODE, CUSTOM_MODE_FLAG,
+                     float(mode_number(mode)), on_done=after_mode)
         return done
 
     def start_mission(self) -> CommandHandle:
@@ -441,18 +451,8 @@ class VehicleLink:
             self._legs_done.clear()
             self.state.forget_mission_progress()
         done = CommandHandle("fly mission", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,))
-
-        def after_auto(h: CommandHandle) -> None:
-            if not h.accepted:
-                done.finish(h.result, h.error)
-                self._log("error", f"fly mission: {h.message}")
-                return
-            self.command("arm", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0,
-                         on_done=lambda t: done.finish(t.result, t.error))
-
-        self.command("mode AUTO", CMD_DO_SET_MODE, CUSTOM_MODE_FLAG,
-                     float(mode_number("AUTO")), on_done=after_auto)
-        return done
+        return self._in_mode_then("AUTO", done, "arm", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM,
+                                  1.0)
 
     def land(self) -> CommandHandle:
         return self.command("land", mavlink2.MAV_CMD_NAV_LAND, 0, 0, 0, float("nan"))
