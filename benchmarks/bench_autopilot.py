@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import socket
 import struct
 import subprocess
@@ -37,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 from autopilot.mavlink.mission_codec import mission_to_mav_items  # noqa: E402
 from autopilot.mission_items import Home, Mission, Takeoff, Waypoint  # noqa: E402
+from gcs.launch import stop  # noqa: E402
 
 LOCAL_POSITION_NED_ID = 32
 HEARTBEAT_ID = 0
@@ -114,14 +114,6 @@ def start(link: Link, speedup: float) -> tuple[subprocess.Popen, float]:
             return proc, time.monotonic() - t0
 
 
-def stop(proc: subprocess.Popen) -> None:
-    proc.send_signal(signal.SIGTERM)
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-
-
 def upload(link: Link, items) -> float:
     """Upload MISSION_ITEM_INTs; wall seconds from MISSION_COUNT to MISSION_ACK."""
     t0 = time.monotonic()
@@ -181,7 +173,7 @@ def pacing(speedup: float, duration: float, n_items: int) -> None:
         walls, sims, count = sample(link, duration)
         cpu = (cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - w0)
     finally:
-        stop(proc)
+        stop(proc, 10.0)
     wall_span, sim_span = walls[-1] - walls[0], sims[-1] - sims[0]
     drift = sim_span / speedup - wall_span
     late = (walls - walls[0]) - (sims - sims[0]) / speedup
@@ -208,7 +200,7 @@ def sweep(seconds: float) -> None:
             walls, sims, count = sample(link, seconds)
             cpu = (cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - w0)
         finally:
-            stop(proc)
+            stop(proc, 10.0)
         achieved = (sims[-1] - sims[0]) / (walls[-1] - walls[0])
         ok = achieved >= 0.97 * asked
         best = asked if ok else best

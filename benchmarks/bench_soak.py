@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import re
 import secrets
-import signal
 import socket
 import subprocess
 import sys
@@ -37,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 from autopilot.fly import default_time_limit  # noqa: E402
 from autopilot.mavlink.signing_key import load_signing_key  # noqa: E402
 from autopilot.mission_file import load_mission  # noqa: E402
+from gcs.launch import stop  # noqa: E402
 from gcs.link import VehicleLink  # noqa: E402
 
 MISSIONS = ("square", "point_to_point", "figure_eight_pid")
@@ -149,12 +149,7 @@ def main() -> int:
         gcs_stats, snap = link.link_stats, link.fresh_snapshot()
     finally:
         link.stop()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        stop(proc, 10.0)
     print(f"soak: {sim / 3600:.2f} h simulated in {wall:.1f} s wall = {sim / wall:.1f}x "
           f"sustained (asked {args.speedup:g}x), signing {'off' if key is None else 'on'}")
     print(f"missions: {sum(flown.values())} flown, {sum(done.values())} completed ("

@@ -55,7 +55,8 @@ def start_autopilot(port: int, speedup: float, extra: list[str], log_path: Path
 
 
 def stop(proc: subprocess.Popen, timeout_s: float = 3.0) -> None:
-    """Terminate the vehicle, killing it if it does not exit in time."""
+    """Terminate a child process (SIGTERM), killing it if it does not exit in
+    ``timeout_s``; the vehicle's shutdown here, and the tests' and benchmarks'."""
     if proc.poll() is not None:
         return
     proc.terminate()

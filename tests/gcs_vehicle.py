@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from gcs.launch import stop as stop_process
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -45,11 +47,6 @@ class Autopilot:
         return self
 
     def stop(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        if self.proc is not None:
+            stop_process(self.proc, 5.0)
         self.proc = None

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-import socket
 import subprocess
 import sys
 import time
@@ -25,18 +23,14 @@ from autopilot.mavlink.items import MavItem  # noqa: E402
 from autopilot.mavlink.mission_codec import mission_to_mav_items  # noqa: E402
 from autopilot.mission_file import load_mission  # noqa: E402
 from autopilot.mission_items import Home  # noqa: E402
+from gcs.launch import stop as stop_process  # noqa: E402
+from tests.gcs_vehicle import free_udp_port  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEEDUP = 20.0
 HOME = Home()
 ARM, TAKEOFF, SET_MODE = 400, 22, 176
 GUIDED, AUTO, LAND = 4, 3, 9
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Vehicle:
@@ -149,13 +143,7 @@ class Vehicle:
         return self.stderr_path.read_text() if self.stderr_path.exists() else ""
 
     def stop(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        stop_process(self.proc, 10.0)
         self.conn.close()
         return self.proc.returncode
 

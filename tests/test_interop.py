@@ -13,8 +13,6 @@ import math
 import os
 import queue
 import shutil
-import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -28,16 +26,12 @@ from autopilot.interchange import write_wpl
 from autopilot.mavlink.mission_codec import mission_to_mav_items
 from autopilot.mission_file import load_mission
 from autopilot.mission_items import Home
+from gcs.launch import stop as stop_process
+from tests.gcs_vehicle import free_udp_port
 
 pytestmark = pytest.mark.interop
 ROOT = Path(__file__).resolve().parent.parent
 HOME = Home()
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def start_autopilot(*outs: int, speedup: float = 10.0) -> subprocess.Popen:
@@ -49,13 +43,7 @@ def start_autopilot(*outs: int, speedup: float = 10.0) -> subprocess.Popen:
 
 
 def stop(proc: subprocess.Popen) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    stop_process(proc, 10.0)
     return proc.returncode
 
 
@@ -157,12 +145,7 @@ class MavProxy:
                              "\n".join(self.seen[-40:]))
 
     def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
+        stop_process(self.proc, 10.0)
 
 
 def test_mavproxy_loads_lists_a_wpl_file_and_sets_a_mode(tmp_path):
