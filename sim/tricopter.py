@@ -83,20 +83,19 @@ def mix(u: np.ndarray, pp: np.ndarray, out: np.ndarray) -> int:
     lo, hi = _u1_interval(pp, u, 1.0, t_max)
     if lo > hi:
         saturated = 1
-        lo0, hi0 = _u1_interval(pp, u, 0.0, t_max)
-        if lo0 > hi0:
-            frp = 0.0  # yaw alone does not fit: clamp the rotors below
-        else:
-            f_ok, f_bad = 0.0, 1.0
+        # Bisect for the largest scale with a U1 range; frp 0 and an empty range when
+        # yaw alone does not fit (the rotors are then clamped below).
+        frp = 0.0
+        lo, hi = _u1_interval(pp, u, 0.0, t_max)
+        if lo <= hi:
+            f_bad = 1.0
             for _ in range(20):
-                mid = 0.5 * (f_ok + f_bad)
+                mid = 0.5 * (frp + f_bad)
                 a, b = _u1_interval(pp, u, mid, t_max)
                 if a <= b:
-                    f_ok = mid
+                    frp, lo, hi = mid, a, b
                 else:
                     f_bad = mid
-            frp = f_ok
-        lo, hi = _u1_interval(pp, u, frp, t_max)
     u1c = min(max(u1, lo), hi) if lo <= hi else u1
     if u1c != u1:
         saturated = 1

@@ -12,11 +12,14 @@ from autopilot.control.layout import (
     C_LEASH_XY,
     C_LEASH_Z,
     C_MASS,
+    C_ROLL_TRIM,
     C_TILT_ACC_MAX,
     C_TILT_MAX,
     C_TILT_RATE_MAX,
     C_TILT_TC,
     C_U1_MAX,
+    R_PITCH,
+    R_ROLL,
 )
 from sim.jit import kernel
 from sim.trig import sin_cos
@@ -161,3 +164,25 @@ def leashed_errors(ref: np.ndarray, meas: np.ndarray, cs: np.ndarray
         ez = clamp(ez, -lz, lz)
         run_z = 0.0
     return ex, ey, ez, run_xy, run_z
+
+
+@kernel(inline=True)
+def attitude_target(outer: bool, roll_cmd_rad: float, pitch_cmd_rad: float,
+                    ref: np.ndarray, cstate: np.ndarray, cs: np.ndarray, dt: float
+                    ) -> tuple[float, float, float, float, float, float]:
+    """The attitude loop's targets: roll (rad), its rate and acceleration, then pitch's.
+
+    Outer loop on: the outer loop's tilt command, the roll trim added, through
+    ``shape_tilt``.  Off (the inner-loop step tests): the reference's roll and pitch as
+    plain steps, rates and accelerations zero.  Both kept in ``cstate[6:10]``.
+    """
+    if outer:
+        roll, roll_rate, roll_acc = shape_tilt(roll_cmd_rad + cs[C_ROLL_TRIM], cstate, 6, 8,
+                                               cs, dt)
+        pitch, pitch_rate, pitch_acc = shape_tilt(pitch_cmd_rad, cstate, 7, 9, cs, dt)
+        return roll, roll_rate, roll_acc, pitch, pitch_rate, pitch_acc
+    cstate[6] = ref[R_ROLL]
+    cstate[7] = ref[R_PITCH]
+    cstate[8] = 0.0
+    cstate[9] = 0.0
+    return ref[R_ROLL], 0.0, 0.0, ref[R_PITCH], 0.0, 0.0

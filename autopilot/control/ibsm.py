@@ -17,10 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from autopilot.control.common import (
+    attitude_target,
     clamp,
     leashed_errors,
     sat,
-    shape_tilt,
     thrust_from_accel,
     tilt_from_accel,
     wrap_pi,
@@ -33,12 +33,9 @@ from autopilot.control.layout import (
     C_IYY,
     C_IZZ,
     C_OUTER,
-    C_ROLL_TRIM,
     C_U2_MAX,
     C_U3_MAX,
     C_U4_MAX,
-    R_PITCH,
-    R_ROLL,
     R_YAW,
     R_YAW_RATE,
 )
@@ -71,20 +68,14 @@ def ibsm_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarra
     ex, ey, ez, run_xy, run_z = leashed_errors(ref, meas, cs)
     a_up = _ibsm(2, ez, -ref[5] + meas[5], -ref[8], g, cstate, run_z * dt, xp, w)
     u1 = thrust_from_accel(a_up, roll, pitch, cs)
-    if cs[C_OUTER] > 0.5:
+    outer = cs[C_OUTER] > 0.5
+    roll_c = pitch_c = 0.0
+    if outer:
         ax = _ibsm(0, ex, ref[3] - meas[3], ref[6], g, cstate, run_xy * dt, xp, w)
         ay = _ibsm(1, ey, ref[4] - meas[4], ref[7], g, cstate, run_xy * dt, xp, w)
         roll_c, pitch_c = tilt_from_accel(ax, ay, yaw, u1, False, cs)
-        roll_d, roll_rate_d, roll_acc_d = shape_tilt(roll_c + cs[C_ROLL_TRIM], cstate, 6, 8,
-                                                     cs, dt)
-        pitch_d, pitch_rate_d, pitch_acc_d = shape_tilt(pitch_c, cstate, 7, 9, cs, dt)
-    else:
-        roll_d, pitch_d = ref[R_ROLL], ref[R_PITCH]
-        roll_rate_d = pitch_rate_d = roll_acc_d = pitch_acc_d = 0.0
-        cstate[6] = roll_d
-        cstate[7] = pitch_d
-        cstate[8] = 0.0
-        cstate[9] = 0.0
+    roll_d, roll_rate_d, roll_acc_d, pitch_d, pitch_rate_d, pitch_acc_d = attitude_target(
+        outer, roll_c, pitch_c, ref, cstate, cs, dt)
     xa = cs[C_IMAX_ATT]
     a_r = _ibsm(3, roll_d - roll, roll_rate_d - rd, roll_acc_d, g, cstate, dt, xa, w)
     a_p = _ibsm(4, pitch_d - pitch, pitch_rate_d - pd, pitch_acc_d, g, cstate, dt, xa, w)

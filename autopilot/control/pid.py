@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from autopilot.control.common import (
+    attitude_target,
     clamp,
     leashed_errors,
-    shape_tilt,
     thrust_from_accel,
     tilt_from_accel,
     wrap_pi,
@@ -29,12 +29,9 @@ from autopilot.control.layout import (
     C_IYY,
     C_IZZ,
     C_OUTER,
-    C_ROLL_TRIM,
     C_U2_MAX,
     C_U3_MAX,
     C_U4_MAX,
-    R_PITCH,
-    R_ROLL,
     R_YAW,
     R_YAW_RATE,
 )
@@ -65,20 +62,14 @@ def pid_control(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, cs: np.ndarray
     ex, ey, ez, run_xy, run_z = leashed_errors(ref, meas, cs)
     a_up = _pid(2, ez, -ref[5] + meas[5], g, cstate, run_z * dt, imp) - ff * ref[8]
     u1 = thrust_from_accel(a_up, roll, pitch, cs)
-    if cs[C_OUTER] > 0.5:
+    outer = cs[C_OUTER] > 0.5
+    roll_c = pitch_c = 0.0
+    if outer:
         ax = _pid(0, ex, ref[3] - meas[3], g, cstate, run_xy * dt, imp) + ff * ref[6]
         ay = _pid(1, ey, ref[4] - meas[4], g, cstate, run_xy * dt, imp) + ff * ref[7]
         roll_c, pitch_c = tilt_from_accel(ax, ay, yaw, u1, True, cs)
-        roll_d, roll_rate_d, roll_acc_d = shape_tilt(roll_c + cs[C_ROLL_TRIM], cstate, 6, 8,
-                                                     cs, dt)
-        pitch_d, pitch_rate_d, pitch_acc_d = shape_tilt(pitch_c, cstate, 7, 9, cs, dt)
-    else:
-        roll_d, pitch_d = ref[R_ROLL], ref[R_PITCH]
-        roll_rate_d = pitch_rate_d = roll_acc_d = pitch_acc_d = 0.0
-        cstate[6] = roll_d
-        cstate[7] = pitch_d
-        cstate[8] = 0.0
-        cstate[9] = 0.0
+    roll_d, roll_rate_d, roll_acc_d, pitch_d, pitch_rate_d, pitch_acc_d = attitude_target(
+        outer, roll_c, pitch_c, ref, cstate, cs, dt)
     ima = cs[C_IMAX_ATT]
     a_roll = _pid(3, roll_d - roll, roll_rate_d - meas[9], g, cstate, dt, ima) \
         + ff * roll_acc_d

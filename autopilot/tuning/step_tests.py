@@ -280,13 +280,9 @@ def _sub_cost(sub: np.ndarray, ceiling: np.ndarray | None = None, *,
         live = np.flatnonzero(total <= ceil)
         if live.size == 0:
             break
-        if live.size == k:
-            costs, n = experiment_costs_flown(exp, full, (ceil - total) * _CEILING_MARGIN)
-            total += costs
-        else:
-            costs, n = experiment_costs_flown(exp, full[live],
-                                              (ceil[live] - total[live]) * _CEILING_MARGIN)
-            total[live] += costs
+        costs, n = experiment_costs_flown(exp, full[live],
+                                          (ceil[live] - total[live]) * _CEILING_MARGIN)
+        total[live] += costs
         flown += n
     return (total, flown) if count_periods else total
 
