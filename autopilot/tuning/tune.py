@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -211,8 +211,7 @@ class TuneResult:
     @property
     def particle_steps_per_s(self) -> float:
         """Closed-loop control periods flown per wall second over all stages."""
-        wall = sum(s.wall_s for s in self.stages)
-        return sum(s.periods_flown for s in self.stages) / wall if wall > 0 else 0.0
+        return flown_rate(self.stages)
 
     @property
     def effective_particle_steps_per_s(self) -> float:
@@ -220,6 +219,13 @@ class TuneResult:
         wall = sum(s.wall_s for s in self.stages)
         nominal = sum(s.evaluations * s.periods_per_evaluation for s in self.stages)
         return nominal / wall if wall > 0 else 0.0
+
+
+def flown_rate(stages: Iterable[StageResult]) -> float:
+    """Control periods flown per wall second over ``stages`` (0 for no time)."""
+    stages = tuple(stages)
+    wall = sum(s.wall_s for s in stages)
+    return sum(s.periods_flown for s in stages) / wall if wall > 0 else 0.0
 
 
 ProgressFn = Callable[[str, PsoProgress, float], None]
@@ -317,8 +323,6 @@ def tuning_header(settings: TuneSettings, params: SimParams, results: list[Stage
     """The ``tuning:`` header of a tuned gains section (plain YAML types only)."""
     pso = asdict(settings.pso)
     pso.pop("nonfinite_cost", None)
-    wall = sum(r.wall_s for r in results)
-    steps = sum(r.periods_flown for r in results)
     return {
         "method": "pso",
         "controller": settings.controller,
@@ -329,7 +333,7 @@ def tuning_header(settings: TuneSettings, params: SimParams, results: list[Stage
         "seed": int(settings.seed),
         "workers": int(settings.workers),
         "stages": {r.stage: r.header() for r in results},
-        "particle_steps_per_s": round(steps / wall) if wall > 0 else 0,
+        "particle_steps_per_s": round(flown_rate(results)),
         "pso": {k: (v if not isinstance(v, float) else _num(v)) for k, v in pso.items()},
         "steps": {k: _num(v) for k, v in asdict(settings.steps).items()},
         "control": {k: v for k, v in asdict(settings.control).items() if k != "outer_loop"},
