@@ -5,6 +5,7 @@
                                               [--compare-ceilings]
                                               [--compile-order {calls,pytest}]
 
+Stages run with fixed bounds (``max_widenings=0``), so each measures the same work.
 A *particle-step* is one control period (2 ms, two RK4 plant steps) of one particle.
 Prints: batch_itae on the paper plant for every registered controller, swarm 30, 10 s
 step test (inner stage), median of ``--repeats``; the same on the full plant; a breakdown
@@ -93,8 +94,8 @@ def _plant_only(kind: int, x0: np.ndarray, u: np.ndarray, pp: np.ndarray, n: int
     return x[2]
 
 
-@njit(cache=True)
-def _control_only(ctrl: int, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
+@njit  # not cached: it takes the law kernel as an argument
+def _control_only(law, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                   dt: float) -> float:
     """The control law alone, on a fixed hover measurement, once per reference row."""
     meas = np.zeros(MEAS_SIZE)
@@ -103,7 +104,7 @@ def _control_only(ctrl: int, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
     u = np.zeros(4)
     acc = 0.0
     for i in range(ref.shape[0]):
-        registry.control_law(ctrl, meas, ref[i], g, cs, cstate, dt, u)
+        law(meas, ref[i], g, cs, cstate, dt, u)
         acc += u[0]
     return acc
 
@@ -132,8 +133,8 @@ def bench_breakdown(repeats: int) -> None:
     u = np.array([exp.cs[C_MASS] * exp.cs[C_G], 0.0, 0.0, 0.0])
     t_plant = timed(lambda: _plant_only(0, exp.x0, u, exp.pp, n, exp.substeps,
                                         exp.dt_s / exp.substeps), repeats) / n
-    t_ctrl = timed(lambda: _control_only(base.ctrl_type, g, exp.cs, exp.ref, exp.dt_s),
-                   repeats) / n
+    law = registry.LAWS[base.ctrl_type]
+    t_ctrl = timed(lambda: _control_only(law, g, exp.cs, exp.ref, exp.dt_s), repeats) / n
     one = g[None, :]
     numba.set_num_threads(1)
     t_loop1 = timed(lambda: experiment_costs(exp, np.tile(g, (SWARM, 1))), repeats) / (SWARM * n)
@@ -177,7 +178,7 @@ def bench_stage(iterations: int, runs: int, with_robust: bool, compare: bool) ->
                 walls = []
                 for _ in range(runs):
                     s = TuneSettings(ctrl, stages=("inner",), robust_plants=robust,
-                                     ceilings=ceil,
+                                     ceilings=ceil, max_widenings=0,
                                      pso=PsoSettings(swarm_size=SWARM,
                                                      max_iterations=iterations))
                     t0 = time.perf_counter()
@@ -226,7 +227,7 @@ def child_stage(ctrl: str, iterations: int, prime: str) -> dict[str, object]:
         prime_plain_calls()
 
     def settings(n: int) -> TuneSettings:
-        return TuneSettings(ctrl, stages=("inner",), robust_plants=(),
+        return TuneSettings(ctrl, stages=("inner",), robust_plants=(), max_widenings=0,
                             pso=PsoSettings(swarm_size=SWARM, max_iterations=n))
 
     tune(settings(2), date="bench")  # compile (or load) every kernel the stage uses

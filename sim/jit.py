@@ -2,10 +2,16 @@
 
 ``error_model="numpy"``: a division by zero gives inf or nan (caught by the kernels'
 non-finite checks) instead of raising, so no per-division zero test is compiled in.
-Fast-math is limited to rounding-level freedoms (no signed zeros, reciprocals,
-fused multiply-add, reassociation); ``nnan`` and ``ninf`` stay off because the kernels
-test for non-finite values.  Together they make the paper plant's derivative about 3x
-faster (``benchmarks/bench_tune.py`` prints the per-period breakdown).
+Fast-math is limited to two rounding-level freedoms that do not depend on context: no
+signed zeros (``nsz``) and reciprocals (``arcp``); ``nnan`` and ``ninf`` stay off
+because the kernels test for non-finite values.  Fused multiply-add (``contract``) and
+reassociation (``reassoc``) are off: with either, a kernel's machine code, and the last
+bits of a flight, depended on what the process had compiled before (LLVM links a callee
+compiled in the same process into its caller, where it can fuse or reorder across the
+call, but calls a callee loaded from the disk cache; reassociation also ranks operands
+differently from one compile to the next).  A campaign flown on workers that loaded the
+kernels then differed from the same campaign flown where they were compiled
+(``tests/test_kernel_entries.py``).  They were worth about 20 % of the tuner's speed.
 
 The compiled kernels are cached on disk, in a folder named after a hash of every kernel
 source file (``sim/``, ``autopilot/control/``, ``autopilot/flight/``): numba checks
@@ -27,7 +33,7 @@ from typing import Any
 import numba
 from numba import njit
 
-FASTMATH_FLAGS = frozenset({"nsz", "arcp", "contract", "reassoc"})
+FASTMATH_FLAGS = frozenset({"nsz", "arcp"})
 _ROOT = Path(__file__).resolve().parent.parent
 KERNEL_SOURCES = ("sim", "autopilot/control", "autopilot/flight")
 

@@ -113,3 +113,36 @@ def test_tune_result_does_not_depend_on_what_compiled_first(tmp_path):
     fresh = _tune_in_child("fresh", tmp_path / "a")
     after_plain = _tune_in_child("plain-first", tmp_path / "b")
     assert after_plain == fresh
+
+
+_COSTS_CHILD = """
+import json
+from autopilot.control.gains import default_gains
+from autopilot.tuning.step_tests import experiment_costs, make_experiment
+out = []
+for plant in ("paper", "full"):
+    for ctrl in ("pid", "ibsm"):
+        exp = make_experiment("inner", ctrl, plant)
+        out.append(float(experiment_costs(exp, default_gains(ctrl).as_array()[None, :])[0]))
+print(json.dumps([v.hex() for v in out]))
+"""
+
+
+def _costs_in_child(cache: Path) -> list[str]:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    out = subprocess.run([sys.executable, "-c", _COSTS_CHILD], cwd=ROOT, env=env,
+                         check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_kernels_compiled_here_and_loaded_from_the_cache_give_the_same_bits(tmp_path):
+    """The first process compiles (and caches) the entries, the second loads them: the
+    step-test costs on both plants must agree to the last bit.  With FMA contraction or
+    reassociation allowed they did not (the full plant's IBSM cost moved by 1e-16, as
+    the machine code depended on what the process had compiled before)."""
+    cache = tmp_path / "cache"
+    compiled = _costs_in_child(cache)
+    loaded = _costs_in_child(cache)
+    assert loaded == compiled

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numba import njit
+from numba.core.errors import TypingError
 
 from autopilot.cli import fly as fly_cli
 from autopilot.cli import step_response as step_response_cli
@@ -30,6 +32,7 @@ from autopilot.control.layout import CHANNELS, CTRL_STATE_SIZE, MEAS_SIZE, REF_S
 from autopilot.flight.flight import Flight
 from autopilot.mavlink.params_table import CTRL_TYPE, gain_name, gain_names, param_specs
 from autopilot.tuning.tune import hand_gains, stage_bounds
+from sim.jit import kernel
 from sim.params import SimParams
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -135,9 +138,20 @@ def test_step_response_all_flies_every_controller_and_both_is_an_alias(capsys):
     assert set(both["controllers"]) == set(NAMES)
 
 
+def _law_caller(ctrl_type: int):
+    """A kernel calling ``registry.control_law`` with ``ctrl_type`` as a constant, as the
+    closed loop's entries do."""
+
+    @kernel
+    def call(meas, ref, g, cs, cstate, dt, u):
+        registry.control_law(ctrl_type, meas, ref, g, cs, cstate, dt, u)
+    return call
+
+
 @pytest.mark.parametrize("plant", ["paper", "full"])
 def test_dispatch_reaches_every_registered_law(plant):
-    """``control_law`` with each CTRL_TYPE gives exactly that spec's kernel output."""
+    """``control_law`` compiled with each constant CTRL_TYPE gives exactly that spec's
+    kernel output (and the laws differ, so a wrong branch would show)."""
     cs = pack_control_settings(SimParams(), ControlSettings(), plant)
     meas = np.zeros(MEAS_SIZE)
     meas[2], meas[6], meas[10] = -5.0, 0.05, -0.1
@@ -148,11 +162,24 @@ def test_dispatch_reaches_every_registered_law(plant):
         g = default_gains(s.name).as_array()
         a, b = np.zeros(4), np.zeros(4)
         ca, cb = np.zeros(CTRL_STATE_SIZE), np.zeros(CTRL_STATE_SIZE)
-        registry.control_law(s.ctrl_type, meas, ref, g, cs, ca, 0.002, a)
+        _law_caller(s.ctrl_type)(meas, ref, g, cs, ca, 0.002, a)
         s.kernel(meas, ref, g, cs, cb, 0.002, b)
         assert np.array_equal(a, b) and np.array_equal(ca, cb)
         outs.append(a)
     assert len({tuple(o) for o in outs}) == len(outs)  # distinct laws
+
+
+def test_dispatch_in_a_kernel_refuses_a_run_time_ctrl_type():
+    """A kernel passing CTRL_TYPE as a run-time value is refused at compile time."""
+
+    @njit
+    def call(ctrl, meas, ref, g, cs, cstate, dt, u):
+        registry.control_law(ctrl, meas, ref, g, cs, cstate, dt, u)
+
+    z = np.zeros(4)
+    with pytest.raises(TypingError, match="constant CTRL_TYPE"):
+        call(0, np.zeros(MEAS_SIZE), np.zeros(REF_SIZE), default_gains("pid").as_array(),
+             np.zeros(64), np.zeros(CTRL_STATE_SIZE), 0.002, z)
 
 
 def _hover_ref(n: int) -> np.ndarray:

@@ -55,21 +55,29 @@ def test_tuned_gains_beat_hand_gains(short_run):
     inner, outer = result.stages
     assert inner.cost_after < inner.cost_before
     assert outer.cost_after < outer.cost_before
-    assert inner.iterations == outer.iterations == 20
+    for st in (inner, outer):  # 20 iterations per PSO run: the first and one per widening
+        rounds = 1 + len({w["after_iteration"] for w in st.widened})
+        assert st.iterations == SHORT.max_iterations * rounds
     # the paper's figure of merit (Fig. 5: both stages' ITAE on the paper plant) drops
     assert total_itae(result.gains) < total_itae(hand)
     # and the robustness test on the full plant neither diverges nor gets worse than the
     # objective allows (it is part of each stage's cost)
     combined = experiment_per_channel(make_experiment(COMBINED, ctrl, "full"), result.gains)[0]
     assert combined < inner.cost_after + outer.cost_after
-    # only the stages' channels moved, and everything stays inside the search box
+    # only the stages' channels moved; everything stays inside each stage's final search
+    # range, and a gain outside the default box got there through a recorded widening
     tuned, start = result.gains.as_array(), hand.as_array()
     moved = np.flatnonzero(tuned != start)
     searched = np.concatenate([stage_indices(ctrl, s) for s in ("inner", "outer")])
     assert set(moved) <= set(searched)
-    for s in ("inner", "outer"):
-        b = stage_bounds(ctrl, s)
-        assert b.contains(tuned[stage_indices(ctrl, s)])
+    for st in result.stages:
+        b = stage_bounds(ctrl, st.stage)
+        values = tuned[stage_indices(ctrl, st.stage)]
+        lo, hi = (np.array(v) for v in zip(*st.search_range.values(), strict=True))
+        assert np.all((lo <= values) & (values <= hi))
+        widened = {w["gain"] for w in st.widened}
+        for name, v, a, z in zip(st.search_range, values, b.lower, b.upper, strict=True):
+            assert a <= v <= z or name in widened
 
 
 def test_tuning_header_records_the_run(short_run):
@@ -78,7 +86,10 @@ def test_tuning_header_records_the_run(short_run):
     assert h["method"] == "pso" and h["controller"] == ctrl and h["plant"] == "paper"
     assert h["seed"] == 3 and h["date"] == "test" and h["robust_plants"] == ["full"]
     assert h["pso"]["swarm_size"] == 10 and h["pso"]["max_iterations"] == 20
-    assert h["stages"]["inner"]["iterations"] == 20
+    inner = h["stages"]["inner"]
+    assert inner["iterations"] == 20 * (1 + len({w["after_iteration"]
+                                                 for w in inner["widened"]}))
+    assert h["max_widenings"] == 4 and isinstance(h["at_bound"], list)
     assert h["stages"]["outer"]["stop_reason"] == "max_iterations"
     assert h["stages"]["inner"]["cost_after"] < h["stages"]["inner"]["cost_before"]
     assert h["particle_steps_per_s"] > 0

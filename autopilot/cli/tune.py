@@ -30,7 +30,13 @@ from autopilot.control import registry
 from autopilot.control.gains import Gains, GainsFileError, gains_to_yaml, load_gains_file
 from autopilot.files import write_atomic
 from autopilot.tuning.pso import PsoProgress, PsoSettings
-from autopilot.tuning.tune import TuneResult, TuneSettings, tune
+from autopilot.tuning.tune import (
+    MAX_WIDENINGS,
+    WIDEN_FACTOR,
+    TuneResult,
+    TuneSettings,
+    tune,
+)
 from sim.params import SimParams
 
 STAGE_CHOICES = {"inner": ("inner",), "outer": ("outer",), "both": ("inner", "outer")}
@@ -71,6 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sim-params", metavar="FILE", help="vehicle YAML to tune against")
     p.add_argument("--bound", action="append", default=[], metavar="CH.TERM=LO:HI",
                    help="override one gain's search range, e.g. roll.kp=5:300 (repeatable)")
+    p.add_argument("--max-widenings", type=int, default=MAX_WIDENINGS,
+                   help="times a stage may widen a search bound its best gain sits on, "
+                        f"by x{WIDEN_FACTOR:g} each (default {MAX_WIDENINGS}; 0 = fixed "
+                        "bounds); --bound ranges are never widened")
     p.add_argument("--no-ceilings", action="store_true",
                    help="fly every particle's step tests to the end, even once its ITAE "
                         "exceeds its personal best (same result, slower; for checking)")
@@ -112,6 +122,8 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
                         ("--workers", args.workers)):
         if value < 1:
             raise OptionError(f"{name} must be >= 1, got {value}")
+    if args.max_widenings < 0:
+        raise OptionError(f"--max-widenings must be >= 0, got {args.max_widenings}")
     if args.patience is not None and args.patience < 1:
         raise OptionError(f"--patience must be >= 1, got {args.patience}")
     bounds = dict(parse_bound(b) for b in args.bound)
@@ -122,7 +134,7 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
                             stages=STAGE_CHOICES[args.stage], pso=pso, seed=args.seed,
                             workers=args.workers, bounds=bounds,
                             robust_plants=robust_plants, ceilings=not args.no_ceilings,
-                            scheduler=args.scheduler)
+                            scheduler=args.scheduler, max_widenings=args.max_widenings)
     except ValueError as exc:
         raise OptionError(str(exc)) from None
 
@@ -154,8 +166,45 @@ def summary(result: TuneResult, out: Path) -> dict[str, Any]:
         "particle_steps_per_s": round(result.particle_steps_per_s),
         "effective_particle_steps_per_s": round(result.effective_particle_steps_per_s),
         "compile_s": {k: round(v, 3) for k, v in result.compile_s.items()},
+        "widened": [w for s in result.stages for w in s.widened],
+        "at_bound": [h.header() for h in result.at_bound],
+        "gains": gains_table(result),
         "out": str(out),
     }
+
+
+def gains_table(result: TuneResult) -> list[dict[str, Any]]:
+    """One row per searched gain: value, final search range (after any widening), and
+    whether it ended on a bound ("lower"/"upper", else None) and why that bound stayed."""
+    hits = {h.gain: h for h in result.at_bound}
+    rows = []
+    for s in result.stages:
+        widened = {w["gain"] for w in s.widened}
+        for name, (lo, hi) in s.search_range.items():
+            ch, _, term = name.partition(".")
+            h = hits.get(name)
+            rows.append({"stage": s.stage, "gain": name,
+                         "value": float(f"{result.gains.get(ch, term):.6g}"),
+                         "lower": float(f"{lo:.6g}"), "upper": float(f"{hi:.6g}"),
+                         "widened": name in widened,
+                         "at_bound": h.side if h else None,
+                         "fixed": h.fixed if h else None})
+    return rows
+
+
+def print_gains_table(result: TuneResult) -> None:
+    """The gains table on stdout, then a warning line per gain left on a bound."""
+    print(f"{'gain':12s} {'value':>10s}   {'search range':23s} note")
+    for r in gains_table(result):
+        note = []
+        if r["widened"]:
+            note.append("range widened")
+        if r["at_bound"]:
+            note.append(f"ON {r['at_bound'].upper()} BOUND ({r['fixed']})")
+        rng = f"{r['lower']:.4g} .. {r['upper']:.4g}"
+        print(f"{r['gain']:12s} {r['value']:10.5g}   {rng:23s} {', '.join(note)}")
+    for h in result.at_bound:
+        print(f"warning: {h.text()}: the bound, not the ITAE, chose this gain", file=sys.stderr)
 
 
 def _run(args: argparse.Namespace, settings: TuneSettings, params: SimParams,
@@ -217,6 +266,9 @@ def main(argv: list[str] | None = None) -> int:
     write_atomic(out, gains_to_yaml(result.gains))  # the shipped gains stay whole
     if args.json:
         print(json.dumps(summary(result, out), indent=2))
+        for h in result.at_bound:
+            print(f"warning: {h.text()}: the bound, not the ITAE, chose this gain",
+                  file=sys.stderr)
     else:
         for s in result.stages:
             print(f"{settings.controller} {s.stage}: ITAE {s.cost_before:.5g} -> "
@@ -224,6 +276,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{s.wall_s:.1f} s, {s.particle_steps_per_s / 1e6:.2f} M particle-steps/s "
                   f"flown, {s.effective_particle_steps_per_s / 1e6:.2f} M effective "
                   f"({100 * s.pruned_fraction:.0f} % cut short by the ceilings)")
+        print_gains_table(result)
         compile_s = result.compile_s.values()
         if compile_s:
             print(f"kernel compile/load (not in the above): {min(compile_s):.1f}-"

@@ -8,8 +8,9 @@ into the 24-entry gains array channel by channel.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from autopilot.control.layout import CHANNELS, GAINS_SIZE
@@ -28,7 +29,10 @@ class ControllerSpec:
     (the same on every channel: the laws work in accelerations, m/s^2 or rad/s^2, per
     unit of error); ``search_bounds`` the tuner's absolute range per channel group;
     ``gains_file`` the shipped gains in ``autopilot/gains/``; ``kernel`` the control
-    law ``(meas, ref, g, cs, cstate, dt, u) -> None``.
+    law ``(meas, ref, g, cs, cstate, dt, u) -> None``.  ``limits`` maps "channel.term"
+    to a physical or stability limit (lower, upper) that the tuner's adaptive widening
+    of ``search_bounds`` never crosses; a gain not named there is limited only by being
+    positive (the laws' signs are fixed; the log-scaled search keeps it so).
     """
 
     name: str
@@ -42,6 +46,7 @@ class ControllerSpec:
     gains_file: str
     kernel: Callable[..., Any]
     description: str = ""
+    limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if len(self.terms) * len(CHANNELS) > GAINS_SIZE:
@@ -55,10 +60,18 @@ class ControllerSpec:
         for group, terms in self.search_bounds.items():
             if set(terms) != set(self.terms):
                 raise ValueError(f"{self.name}: search_bounds {group} must name every term")
+        for key, (lo, hi) in self.limits.items():
+            ch, _, t = key.partition(".")
+            if ch not in CHANNELS or t not in self.terms or not 0 <= lo < hi:
+                raise ValueError(f"{self.name}: bad limit {key}=({lo}, {hi})")
         longest = max(len(ch) for ch in CHANNELS) + max(len(t) for t in
                                                        self.param_terms.values())
         if len(self.param_prefix) + 2 + longest > 16:
             raise ValueError(f"{self.name}: MAVLink parameter names would exceed 16 chars")
+
+    def limit(self, channel: str, term: str) -> tuple[float, float]:
+        """(lower, upper) limit of one gain: declared in ``limits``, else (0, inf)."""
+        return self.limits.get(f"{channel}.{term}", (0.0, math.inf))
 
     def bounds(self, channel: str, term: str) -> tuple[float, float]:
         """The tuner's default search range of one gain."""

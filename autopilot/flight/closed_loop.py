@@ -13,10 +13,13 @@ commanded roll 17, pitch 18, on-ground flag 19.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numba import prange
 
+from autopilot.control import registry
 from autopilot.control.allocation import mix
 from autopilot.control.common import wrap_pi
 from autopilot.control.layout import (
@@ -77,8 +80,8 @@ def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                      pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                      wind: np.ndarray, dt_ctrl: float, n_sub: int, meas: np.ndarray,
                      u: np.ndarray, act: np.ndarray, ws: np.ndarray) -> int:
-    """One control period: measure, control (``ctrl`` a ``CTRL_TYPE``), allocate, ``n_sub``
-    RK4 plant steps.
+    """One control period: measure, control (``ctrl`` a constant ``CTRL_TYPE``), allocate,
+    ``n_sub`` RK4 plant steps.
 
     Returns a bit set: 1 = resting on the ground after the step, 2 = the control law
     produced a non-finite command (a level, slightly sub-hover command was flown
@@ -135,8 +138,8 @@ def _diverged(x: np.ndarray) -> bool:
     return abs(x[0]) > DIVERGED_M or abs(x[1]) > DIVERGED_M or abs(x[2]) > DIVERGED_M
 
 
-@kernel
-def run_closed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
+@kernel(inline=True)
+def _run_closed_loop_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                     pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                     wind: np.ndarray, dt_ctrl: float, n_sub: int, log: np.ndarray,
                     stop_rule: int, stop_arg: np.ndarray, status: np.ndarray) -> None:
@@ -220,8 +223,8 @@ def _step_errors(plant: int, x: np.ndarray, cstate: np.ndarray, ref: np.ndarray,
     err[5] = abs(wrap_pi(d))
 
 
-@kernel
-def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarray,
+@kernel(inline=True)
+def _itae_run_body(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarray,
              cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
              weights: np.ndarray, penalty: float, ceiling: float,
              per_channel: np.ndarray) -> tuple[float, int]:
@@ -271,7 +274,81 @@ def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarra
     return running, n
 
 
-@kernel(parallel=True)
+# One compiled entry per (plant kind, CTRL_TYPE), each with the two kinds as constants:
+# ``registry.control_law`` then types and inlines only that controller's law, and LLVM
+# drops the other plant's branches.  The swarm kernel flies its rows in a ``prange``
+# body, where the arrays passed through the inlined steps carry no reference counting
+# (a serial loop over the same body measured 352 against 214 ns per PID control period,
+# when fast-math still allowed fused multiply-adds).  Against the earlier single entry
+# taking both kinds as run-time arguments: about 1.6x the swarm throughput (both at the
+# present fast-math flags; benchmarks/bench_tune.py).  An entry compiles on its first
+# call only (about 10-20 s), so a process compiles just the plant and controller it
+# flies.  The Python functions below choose the entry; they are the only way in.
+
+def _make_entries(plant: int, ctrl: int) -> tuple[Callable[..., Any], ...]:
+    """The kernels (closed loop, swarm ITAE) of one combination."""
+
+    @kernel
+    def run_entry(x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub, log, stop_rule,
+                  stop_arg, status):
+        _run_closed_loop_body(plant, ctrl, x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub,
+                              log, stop_rule, stop_arg, status)
+
+    @kernel(parallel=True)
+    def batch_entry(x0, pp, gains, cs, ref, dt_ctrl, n_sub, weights, penalty, ceilings,
+                    flown, per_channel):
+        p = gains.shape[0]
+        out = np.empty(p)
+        for j in prange(p):
+            c, k = _itae_run_body(plant, ctrl, x0, pp, gains[j], cs, ref, dt_ctrl, n_sub,
+                                  weights, penalty, ceilings[j], per_channel[j])
+            out[j] = c
+            flown[j] = k
+        return out
+
+    return run_entry, batch_entry
+
+
+_ENTRIES = {(p, c): _make_entries(p, c)
+            for p in (PLANT_PAPER, PLANT_FULL) for c in range(len(registry.CONTROLLERS))}
+
+
+def _entries(plant: int, ctrl: int) -> tuple[Callable[..., Any], ...]:
+    try:
+        return _ENTRIES[int(plant), int(ctrl)]
+    except KeyError:
+        raise ValueError(f"no closed loop for plant kind {plant!r} and CTRL_TYPE "
+                         f"{ctrl!r}") from None
+
+
+def run_closed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
+                    pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
+                    wind: np.ndarray, dt_ctrl: float, n_sub: int, log: np.ndarray,
+                    stop_rule: int, stop_arg: np.ndarray, status: np.ndarray) -> None:
+    """Fly up to ``ref.shape[0]`` control periods, in place on ``x`` and ``cstate``.
+
+    ``plant`` a plant kind (sim.layout), ``ctrl`` a ``CTRL_TYPE``; the other arguments
+    as ``_run_closed_loop_body``.
+    """
+    _entries(plant, ctrl)[0](x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub, log,
+                             stop_rule, stop_arg, status)
+
+
+def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarray,
+             cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
+             weights: np.ndarray, penalty: float, ceiling: float,
+             per_channel: np.ndarray) -> tuple[float, int]:
+    """(cost, control periods flown) of one gain vector (``_itae_run_body``): the swarm
+    kernel with one row, so a particle's cost is the same alone or in a swarm."""
+    flown = np.zeros(1, dtype=np.int64)
+    per = np.zeros((1, 6))
+    cost = _entries(plant, ctrl)[1](x0, pp, np.ascontiguousarray(g, float).reshape(1, -1),
+                                    cs, ref, dt_ctrl, n_sub, weights, penalty,
+                                    np.array([ceiling], float), flown, per)
+    per_channel[:] = per[0]
+    return float(cost[0]), int(flown[0])
+
+
 def batch_itae(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, gains: np.ndarray,
                cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
                weights: np.ndarray, penalty: float, ceilings: np.ndarray,
@@ -281,12 +358,6 @@ def batch_itae(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, gains: np.
     ``ceilings`` (P,): as ``itae_run``'s ``ceiling`` per row; ``flown`` (P,) int64 gets
     the control periods each row flew.
     """
-    p = gains.shape[0]
-    out = np.empty(p)
-    for j in prange(p):
-        per = np.zeros(6)
-        c, k = itae_run(plant, ctrl, x0, pp, gains[j], cs, ref, dt_ctrl, n_sub, weights,
-                        penalty, ceilings[j], per)
-        out[j] = c
-        flown[j] = k
-    return out
+    per = np.zeros((gains.shape[0], 6))
+    return _entries(plant, ctrl)[1](x0, pp, gains, cs, ref, dt_ctrl, n_sub, weights,
+                                    penalty, ceilings, flown, per)

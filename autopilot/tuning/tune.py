@@ -30,6 +30,7 @@ seed, settings, date and throughput.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import functools
 import time
@@ -45,7 +46,7 @@ from autopilot.control import registry
 from autopilot.control.gains import ControlSettings, Gains, load_gains_file
 from autopilot.control.layout import CHANNELS
 from autopilot.tuning.executor import compile_kernels, make_batch_cost, swarm_client
-from autopilot.tuning.pso import Bounds, PsoProgress, PsoSettings, minimise
+from autopilot.tuning.pso import Bounds, PsoProgress, PsoResult, PsoSettings, minimise
 from autopilot.tuning.step_tests import (
     STAGE_CHANNELS,
     STAGES,
@@ -57,6 +58,14 @@ from sim.params import SimParams
 
 if TYPE_CHECKING:
     from distributed import Client
+
+# A tuned gain within this fraction of a search bound is "on the bound".
+AT_BOUND_FRACTION = 0.01
+# A bound the best hits moves outward by this factor and the stage continues, at most
+# ``TuneSettings.max_widenings`` times per stage (4 rounds: up to 2 * 4**4 = 512x the
+# hand gain either way from the factor-2 box).
+WIDEN_FACTOR = 4.0
+MAX_WIDENINGS = 4
 
 
 def hand_gains(controller: str) -> Gains:
@@ -130,6 +139,7 @@ class TuneSettings:
     robust_plants: tuple[str, ...] = ("full",)
     ceilings: bool = True
     scheduler: str | None = None
+    max_widenings: int = MAX_WIDENINGS
 
     def __post_init__(self) -> None:
         registry.spec(self.controller)  # ValueError naming the choices
@@ -144,6 +154,35 @@ class TuneSettings:
         if int(self.workers) != self.workers or self.workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {self.workers!r}")
         check_overrides(self.controller, self.bounds)
+        if int(self.max_widenings) != self.max_widenings or self.max_widenings < 0:
+            raise ValueError(f"max_widenings must be an integer >= 0, got "
+                             f"{self.max_widenings!r}")
+
+
+@dataclass(frozen=True)
+class BoundHit:
+    """A tuned gain that ended within ``AT_BOUND_FRACTION`` of its search bound.
+
+    ``fixed`` says why the bound was not widened: "user" (a ``--bound`` override),
+    "physical" (a limit the controller declares, ``ControllerSpec.limits``) or
+    "widenings" (``max_widenings`` used up).
+    """
+
+    gain: str
+    side: str
+    bound: float
+    value: float
+    fixed: str
+
+    def header(self) -> dict[str, Any]:
+        return {"gain": self.gain, "side": self.side, "bound": _num(self.bound),
+                "value": _num(self.value), "fixed": self.fixed}
+
+    def text(self) -> str:
+        why = {"user": "a --bound override", "physical": "a physical limit",
+               "widenings": "no widenings left"}[self.fixed]
+        return (f"{self.gain} = {self.value:.6g} is on its {self.side} search bound "
+                f"{self.bound:.6g} ({why})")
 
 
 @dataclass(frozen=True)
@@ -160,6 +199,9 @@ class StageResult:
     periods_per_evaluation: int
     periods_flown: int
     history: np.ndarray = field(repr=False)
+    widened: tuple[dict[str, Any], ...] = ()
+    at_bound: tuple[BoundHit, ...] = ()
+    search_range: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def particle_steps_per_s(self) -> float:
@@ -185,7 +227,9 @@ class StageResult:
                 "stop_reason": self.stop_reason, "wall_s": round(self.wall_s, 2),
                 "particle_steps_per_s": round(self.particle_steps_per_s),
                 "effective_particle_steps_per_s": round(self.effective_particle_steps_per_s),
-                "pruned_fraction": round(self.pruned_fraction, 4)}
+                "pruned_fraction": round(self.pruned_fraction, 4),
+                "widened": [dict(w) for w in self.widened],
+                "at_bound": [h.header() for h in self.at_bound]}
 
 
 @dataclass(frozen=True)
@@ -202,6 +246,11 @@ class TuneResult:
     def particle_steps_per_s(self) -> float:
         """Closed-loop control periods flown per wall second over all stages."""
         return flown_rate(self.stages)
+
+    @property
+    def at_bound(self) -> tuple[BoundHit, ...]:
+        """Every tuned gain that ended on a search bound, all stages."""
+        return tuple(h for s in self.stages for h in s.at_bound)
 
     @property
     def effective_particle_steps_per_s(self) -> float:
@@ -281,15 +330,22 @@ def _evaluate_start(cost_fn: Callable[..., Any], start: np.ndarray) -> None:
 def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: Gains,
                 client: Client | None, threads: int | None, progress: ProgressFn | None
                 ) -> tuple[StageResult, Gains]:
+    """One stage: PSO in the stage's box; while the best has a gain within
+    ``AT_BOUND_FRACTION`` of a bound that may move, widen that bound by ``WIDEN_FACTOR``
+    (not past a declared limit) and continue from the best found (one PSO run per
+    round, seeded with the best and the starting gains; the same rng throughout)."""
     ctrl = settings.controller
     cost_fn = stage_cost_fn(stage, ctrl, current, settings.plant, params, settings.steps,
                             settings.control, threads, settings.robust_plants,
                             count_periods=True)
     periods = sum(e.periods for e in cost_fn.keywords["exps"])
     index = stage_indices(ctrl, stage)
+    names = stage_gain_names(ctrl, stage)
     bounds = stage_bounds(ctrl, stage, settings.bounds)
+    limits = stage_limits(ctrl, stage)
+    user = np.array([n in settings.bounds for n in names])
     start = current.as_array()[index]
-    seed = np.clip(start, bounds.lower, bounds.upper)
+    seeds = np.clip(start, bounds.lower, bounds.upper)[None, :]
     rng = np.random.default_rng([settings.seed, STAGES.index(stage)])
     with make_batch_cost(cost_fn, client) as batch:
         cost_before = float(batch.evaluate(start[None, :])[0][0])
@@ -300,19 +356,132 @@ def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: 
                 el = time.perf_counter() - t0
                 progress(stage, p, batch.periods_flown / el if el > 0 else 0.0)
 
-        out = minimise(batch, bounds, settings.pso, rng, report, seed, settings.ceilings)
+        search = widening_search(batch, bounds, names, user, limits, settings.pso, rng,
+                                 seeds, settings.ceilings, settings.max_widenings, report)
         wall = time.perf_counter() - t0
-    best = current
+    out, bounds = search.result, search.bounds
+    iterations, evaluations = search.iterations, search.evaluations
+    widened = search.widened
+    improved = out.best_cost < cost_before
+    kept = out.best_position  # used only if it improved on the start
+    final = []
+    for d, side in bound_hits(kept, bounds) if improved else ():
+        fixed = "user" if user[d] else "physical" if _at_limit(bounds, limits, d, side) \
+            else "widenings"
+        b = bounds.lower[d] if side == "lower" else bounds.upper[d]
+        final.append(BoundHit(names[d], side, float(b), float(kept[d]), fixed))
+    best_gains = current
     after = cost_before
-    if out.best_cost < cost_before:
+    if improved:
         vec = current.as_array()
         vec[index] = out.best_position
-        best = Gains.from_vector(ctrl, vec)
+        best_gains = Gains.from_vector(ctrl, vec)
         after = float(out.best_cost)
-    res = StageResult(stage, cost_before, after, out.iterations_run, out.evaluations,
+    res = StageResult(stage, cost_before, after, iterations, evaluations,
                       out.stopped_reason, wall, periods, batch.periods_flown,
-                      out.history_best_cost)
-    return res, best
+                      search.history, tuple(widened), tuple(final),
+                      {n: (float(bounds.lower[d]), float(bounds.upper[d]))
+                       for d, n in enumerate(names)})
+    return res, best_gains
+
+
+@dataclass(frozen=True)
+class WideningSearch:
+    """``widening_search``'s outcome: the last PSO run, the final box, totals over the
+    rounds, each widening ({gain, side, from, to, after_iteration}) and the best-cost
+    history of all rounds end to end."""
+
+    result: PsoResult
+    bounds: Bounds
+    iterations: int
+    evaluations: int
+    widened: tuple[dict[str, Any], ...]
+    history: np.ndarray
+
+
+def widening_search(cost: Callable[..., Any], bounds: Bounds, names: list[str],
+                    fixed: np.ndarray, limits: tuple[np.ndarray, np.ndarray],
+                    pso: PsoSettings, rng: np.random.Generator, seeds: np.ndarray,
+                    ceilings: bool, max_widenings: int,
+                    report: Callable[[PsoProgress], None] | None = None) -> WideningSearch:
+    """PSO over ``bounds``; while the best has a coordinate within ``AT_BOUND_FRACTION``
+    of a bound that may move (not ``fixed``, not on its ``limits``), widen that bound by
+    ``WIDEN_FACTOR`` (clipped to the limit) and run again from the best found (seeded
+    with it and ``seeds``), at most ``max_widenings`` times.  ``report`` gets progress
+    with the iteration counted over all rounds."""
+    widened: list[dict[str, Any]] = []
+    histories = []
+    iterations = evaluations = 0
+    start = seeds
+    for round_ in range(max_widenings + 1):
+        done = iterations
+
+        def on_progress(p: PsoProgress, done: int = done) -> None:
+            if report is not None:
+                report(dataclasses.replace(p, iteration=done + p.iteration))
+
+        out = minimise(cost, bounds, pso, rng, on_progress, seeds, ceilings)
+        iterations += out.iterations_run
+        evaluations += out.evaluations
+        histories.append(out.history_best_cost)
+        best = out.best_position
+        movable = [(d, side) for d, side in bound_hits(best, bounds)
+                   if not fixed[d] and not _at_limit(bounds, limits, d, side)]
+        if not movable or round_ == max_widenings:
+            break
+        lower, upper = bounds.lower.copy(), bounds.upper.copy()
+        for d, side in movable:
+            if side == "lower":
+                old, lower[d] = lower[d], max(lower[d] / WIDEN_FACTOR, limits[0][d])
+                new = lower[d]
+            else:
+                old, upper[d] = upper[d], min(upper[d] * WIDEN_FACTOR, limits[1][d])
+                new = upper[d]
+            widened.append({"gain": names[d], "side": side, "from": _num(old),
+                            "to": _num(new), "after_iteration": iterations})
+        bounds = Bounds(lower, upper, bounds.log_scale)
+        seeds = np.vstack((best, np.clip(start, lower, upper)))
+    return WideningSearch(out, bounds, iterations, evaluations, tuple(widened),
+                          np.concatenate(histories))
+
+
+def stage_gain_names(controller: str, stage: str) -> list[str]:
+    """"channel.term" of each searched gain of a stage, in ``stage_indices`` order."""
+    terms = registry.spec(controller).terms
+    return [f"{ch}.{t}" for ch in STAGE_CHANNELS[stage] for t in terms]
+
+
+def stage_limits(controller: str, stage: str) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) limits the widening never crosses, per searched gain: the
+    controller's declared physical or stability limits, else (0, inf)."""
+    spec = registry.spec(controller)
+    lo, hi = [], []
+    for name in stage_gain_names(controller, stage):
+        ch, _, t = name.partition(".")
+        a, b = spec.limit(ch, t)
+        lo.append(a)
+        hi.append(b)
+    return np.array(lo), np.array(hi)
+
+
+def bound_hits(x: np.ndarray, bounds: Bounds) -> list[tuple[int, str]]:
+    """(dimension, "lower"/"upper") of each coordinate within ``AT_BOUND_FRACTION`` of a
+    bound (relative to the bound)."""
+    out = []
+    for d, v in enumerate(x):
+        if v <= bounds.lower[d] * (1.0 + AT_BOUND_FRACTION):
+            out.append((d, "lower"))
+        elif v >= bounds.upper[d] / (1.0 + AT_BOUND_FRACTION):
+            out.append((d, "upper"))
+    return out
+
+
+def _at_limit(bounds: Bounds, limits: tuple[np.ndarray, np.ndarray], d: int,
+              side: str) -> bool:
+    """True if bound ``side`` of dimension ``d`` already sits on its declared limit."""
+    if side == "lower":
+        return bool(bounds.lower[d] <= limits[0][d])
+    return bool(bounds.upper[d] >= limits[1][d])
 
 
 def tuning_header(settings: TuneSettings, params: SimParams, results: list[StageResult],
@@ -336,4 +505,6 @@ def tuning_header(settings: TuneSettings, params: SimParams, results: list[Stage
         "control": {k: v for k, v in asdict(settings.control).items() if k != "outer_loop"},
         "control_dt_s": _num(params.control_dt_s),
         "bounds_overrides": {k: [_num(a), _num(b)] for k, (a, b) in settings.bounds.items()},
+        "max_widenings": int(settings.max_widenings),
+        "at_bound": [h.header() for r in results for h in r.at_bound],
     }
