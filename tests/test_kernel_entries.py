@@ -116,21 +116,23 @@ def test_tune_result_does_not_depend_on_what_compiled_first(tmp_path):
 
 
 _COSTS_CHILD = """
-import json
+import json, sys
 from autopilot.control.gains import default_gains
 from autopilot.tuning.step_tests import experiment_costs, make_experiment
-out = []
-for plant in ("paper", "full"):
-    for ctrl in ("pid", "ibsm"):
-        exp = make_experiment("inner", ctrl, plant)
-        out.append(float(experiment_costs(exp, default_gains(ctrl).as_array()[None, :])[0]))
-print(json.dumps([v.hex() for v in out]))
+out = {}
+for combo in sys.argv[1].split(","):
+    plant, ctrl = combo.split(":")
+    exp = make_experiment("inner", ctrl, plant)
+    g = default_gains(ctrl).as_array()[None, :]
+    out[combo] = float(experiment_costs(exp, g)[0]).hex()
+print(json.dumps(out))
 """
+ALL = "paper:pid,paper:ibsm,full:pid,full:ibsm"
 
 
-def _costs_in_child(cache: Path) -> list[str]:
+def _costs_in_child(cache: Path, combos: str = ALL) -> dict[str, str]:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    out = subprocess.run([sys.executable, "-c", _COSTS_CHILD], cwd=ROOT, env=env,
+    out = subprocess.run([sys.executable, "-c", _COSTS_CHILD, combos], cwd=ROOT, env=env,
                          check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -146,3 +148,16 @@ def test_kernels_compiled_here_and_loaded_from_the_cache_give_the_same_bits(tmp_
     compiled = _costs_in_child(cache)
     loaded = _costs_in_child(cache)
     assert loaded == compiled
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_processes_caching_different_entries_never_load_each_others_code(tmp_path):
+    """Two processes compile different plant/controller entries into one cache; a third
+    loads all four.  It must get what a process on a cache of its own computes: when the
+    entries shared one cache name, their numbered data files could be overwritten by
+    another combination's, and a vehicle flew another controller's code."""
+    shared = tmp_path / "shared"
+    _costs_in_child(shared, "paper:pid,full:ibsm")
+    _costs_in_child(shared, "paper:ibsm,full:pid")
+    assert _costs_in_child(shared) == _costs_in_child(tmp_path / "alone")

@@ -278,23 +278,27 @@ def _itae_run_body(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.
 # ``registry.control_law`` then types and inlines only that controller's law, and LLVM
 # drops the other plant's branches.  The swarm kernel flies its rows in a ``prange``
 # body, where the arrays passed through the inlined steps carry no reference counting
-# (a serial loop over the same body measured 352 against 214 ns per PID control period,
-# when fast-math still allowed fused multiply-adds).  Against the earlier single entry
-# taking both kinds as run-time arguments: about 1.6x the swarm throughput (both at the
-# present fast-math flags; benchmarks/bench_tune.py).  An entry compiles on its first
-# call only (about 10-20 s), so a process compiles just the plant and controller it
-# flies.  The Python functions below choose the entry; they are the only way in.
+# (a serial loop over the same body measured 352 against 214 ns per PID control period).
+# With the fast-math flags of the time this took the paper-plant PID swarm from 4.5 to
+# 9.2 M particle-steps/s (benchmarks/bench_tune.py, one run each); the deterministic
+# flags (sim/jit.py) then cost about a quarter of it.  An entry compiles on its first
+# call only (10-20 s), so a process compiles just the plant and controller it flies.
+# The Python functions below choose the entry; they are the only way in.
 
 def _make_entries(plant: int, ctrl: int) -> tuple[Callable[..., Any], ...]:
-    """The kernels (closed loop, swarm ITAE) of one combination."""
+    """The kernels (closed loop, swarm ITAE) of one combination.
 
-    @kernel
+    Each gets its own name (``run_entry_<plant>_<ctrl>``) before numba sees it: the disk
+    cache files are named after the function, and the six closures of one name shared
+    an index whose numbered data files two processes could overwrite for different
+    combinations, so a process could load another combination's machine code.
+    """
+
     def run_entry(x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub, log, stop_rule,
                   stop_arg, status):
         _run_closed_loop_body(plant, ctrl, x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub,
                               log, stop_rule, stop_arg, status)
 
-    @kernel(parallel=True)
     def batch_entry(x0, pp, gains, cs, ref, dt_ctrl, n_sub, weights, penalty, ceilings,
                     flown, per_channel):
         p = gains.shape[0]
@@ -306,7 +310,9 @@ def _make_entries(plant: int, ctrl: int) -> tuple[Callable[..., Any], ...]:
             flown[j] = k
         return out
 
-    return run_entry, batch_entry
+    for fn in (run_entry, batch_entry):
+        fn.__name__ = fn.__qualname__ = f"{fn.__name__}_{plant}_{ctrl}"
+    return kernel(run_entry), kernel(parallel=True)(batch_entry)
 
 
 _ENTRIES = {(p, c): _make_entries(p, c)

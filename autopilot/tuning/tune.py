@@ -5,16 +5,18 @@ controller's terms per channel), then stage ``outer`` searches x and y with the 
 gains fixed.  The
 starting gains (by default the hand gains of ``autopilot/gains/hand.yaml``) are seeded as
 one particle, so a stage never ends worse than it started.  Every gain is searched in
-log10 space inside absolute bounds, per controller, channel group and term, declared by
-each controller's module (``ControllerSpec.search_bounds``, through ``control.registry``):
-a factor of 2 either side of the hand gains (``autopilot/gains/hand.yaml``, pole
-placement), so PSO refines a sound design rather than replacing it.  Wider boxes were
-tried and rejected: with a decade either side, PSO drove the ITAE down a further 2-3x but
-its gains crashed the full plant in manoeuvres outside the tests (1 m north + 1 m climb +
-0.3 rad yaw): braking a fast climb cuts U1 to zero, the rotors then have no torque
-authority, and the attitude is lost.  The same box also drove the integral terms to their
-floors, since the disturbance-free step tests give integral action no credit, and the rms
-error in a 3 m/s wind doubled.
+log10 space, starting inside absolute bounds per controller, channel group and term,
+declared by each controller's module (``ControllerSpec.search_bounds``, through
+``control.registry``): a factor of 2 either side of the hand gains
+(``autopilot/gains/hand.yaml``, pole placement).  The box must not choose the answer:
+when a stage's best gain ends within ``AT_BOUND_FRACTION`` of a bound, that bound moves
+out by ``WIDEN_FACTOR`` and the stage continues (``widening_search``), up to
+``max_widenings`` times, never past a limit the controller declares
+(``ControllerSpec.limits``) and never for a ``--bound`` the user gave.  Gains still on a
+bound at the end are reported (``BoundHit``: in the table, ``--json`` and the
+``tuning:`` header).  A decade-wide fixed box, tried first, found gains that crashed the
+full plant outside the tests and drove the integral terms to their floors; the
+robustness term below flies that manoeuvre, so widened gains must pass it.
 
 Robustness term (``robust_plants``, default ("full",) in the CLI): each particle also
 flies the stage's step test on the full plant, and the ``combined`` step test there (x, y,
