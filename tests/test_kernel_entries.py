@@ -99,11 +99,17 @@ print(json.dumps([float(v).hex() for v in r.gains.as_array()]
 """
 
 
-def _tune_in_child(mode: str, cache: Path) -> list[str]:
+def _run_child(script: str, arg: str, cache: Path):
+    """Run ``script`` in a fresh interpreter on kernel cache ``cache``; its last stdout
+    line, parsed as JSON."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    out = subprocess.run([sys.executable, "-c", _CHILD, mode], cwd=ROOT, env=env,
+    out = subprocess.run([sys.executable, "-c", script, arg], cwd=ROOT, env=env,
                          check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _tune_in_child(mode: str, cache: Path) -> list[str]:
+    return _run_child(_CHILD, mode, cache)
 
 
 @pytest.mark.slow
@@ -131,10 +137,7 @@ ALL = "paper:pid,paper:ibsm,full:pid,full:ibsm"
 
 
 def _costs_in_child(cache: Path, combos: str = ALL) -> dict[str, str]:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    out = subprocess.run([sys.executable, "-c", _COSTS_CHILD, combos], cwd=ROOT, env=env,
-                         check=True, capture_output=True, text=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return _run_child(_COSTS_CHILD, combos, cache)
 
 
 @pytest.mark.slow
