@@ -67,6 +67,44 @@ def plot_flight(path: str | Path, t_s: np.ndarray, pos_ned: np.ndarray,
     plt.close(fig)
 
 
+def plot_tracks(path: str | Path, tracks: dict[str, np.ndarray], ref_ned: np.ndarray,
+                title: str) -> None:
+    """Write the paper's Figs. 6-8 layout: a) 3-D and b) top-down track of every
+    controller over one reference.
+
+    tracks: label -> (n, 3) NED metres flown; ref_ned: (m, 3) NED metres.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(13, 5.5))
+    fig.suptitle(title)
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 2, 2)
+    ax3.plot(ref_ned[:, 0], ref_ned[:, 1], np.maximum(-ref_ned[:, 2], 0.0), "k--", lw=1.0,
+             label="reference")
+    ax2.plot(ref_ned[:, 1], ref_ned[:, 0], "k--", lw=1.0, label="reference")
+    for label, pos in tracks.items():
+        ax3.plot(pos[:, 0], pos[:, 1], -pos[:, 2], lw=1.2, label=label)
+        ax2.plot(pos[:, 1], pos[:, 0], lw=1.2, label=label)
+    ax3.set_xlabel("x north (m)")
+    ax3.set_ylabel("y east (m)")
+    ax3.set_zlabel("altitude (m)")
+    ax3.set_title("a) 3-D track", fontsize=10)
+    ax3.legend(fontsize=8)
+    ax2.set_xlabel("y east (m)")
+    ax2.set_ylabel("x north (m)")
+    ax2.set_aspect("equal", adjustable="datalim")
+    ax2.set_title("b) top-down track", fontsize=10)
+    ax2.grid(True)
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=90)
+    plt.close(fig)
+
+
 def save_figure(fig: Any, path: str | Path, dpi: int = 100) -> None:
     """``fig.savefig`` into a temporary file renamed over ``path``; the format is the
     suffix's (``.png``, ``.svg``, ``.pdf``...; PNG without one)."""

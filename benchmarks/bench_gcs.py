@@ -214,7 +214,7 @@ def main() -> int:
         print(f"on the ground: UI {fps:.1f} frames/s, GCS CPU {cpu:.3f} core")
         lat_log = log_key_latencies(term, args.keys)  # on the ground LOITER is harmless
         lat = key_latencies(term, args.keys)
-        # fly the IBSM figure eight (first file): upload, start, arm (arming in AUTO starts)
+        # fly the IBSM figure eight (first file): upload, start, confirm (y arms and starts)
         since = term.mark()
         term.key(b"u")
         if term.wait_text("mission upload: done", since, 10.0) is None:
@@ -222,8 +222,10 @@ def main() -> int:
             return 1
         since = term.mark()
         term.key(b"s")
-        time.sleep(0.2)
-        term.key(b"a")
+        if term.wait_text("Arm and start", since, 10.0) is None:
+            print("start did not ask for confirmation", file=sys.stderr)
+            return 1
+        term.key(b"y")
         if term.wait_text("guided leg: item", since, 30.0) is None:
             print("the guided leg did not start", file=sys.stderr)
             return 1

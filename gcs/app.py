@@ -16,6 +16,7 @@ from typing import Any
 
 from textual.app import App
 from textual.binding import Binding
+from textual.types import NoActiveAppError
 
 from gcs.events import (
     LinkEvent,
@@ -53,9 +54,9 @@ class GcsApp(App):
         self._unsubscribe: Any = None
         self.sub_title = getattr(link, "url", "")
 
-    def on_mount(self) -> None:
+    async def on_mount(self) -> None:
         self.install_screen(self.params_screen, "params")
-        self.push_screen(self.flight)
+        await self.push_screen(self.flight)  # its widgets attached before events come
         self._unsubscribe = self.link.subscribe(self.on_link_event)
         self.set_interval(1.0 / self.REPAINT_HZ, self._repaint)
 
@@ -75,7 +76,14 @@ class GcsApp(App):
             self._unsubscribe = None
 
     def on_link_event(self, event: LinkEvent) -> None:
-        """Fan a link event out to its widgets (called on the link's thread)."""
+        """Fan a link event out to its widgets (called on the link's thread); dropped
+        while the app shuts down (its widgets detached: nothing to show it on)."""
+        try:
+            self._fan_out(event)
+        except NoActiveAppError:
+            pass
+
+    def _fan_out(self, event: LinkEvent) -> None:
         f = self.flight
         if isinstance(event, SnapshotEvent):
             snap = event.snapshot

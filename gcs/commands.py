@@ -57,14 +57,15 @@ class CommandHandle:
 
     @property
     def message(self) -> str:
-        """One line for the log: 'arm: accepted', 'arm: refused (DENIED)', ..."""
+        """One line for the log: 'arm: accepted', 'arm: refused (DENIED)', or the
+        ``error`` when there is one ('arm: no answer from the vehicle (10 tries)')."""
         if not self.done:
             return f"{self.label}: waiting for the vehicle"
         if self.accepted:
             return f"{self.label}: accepted"
-        if self.result is not None:
-            return f"{self.label}: refused ({result_name(self.result)})"
-        return f"{self.label}: {self.error}"
+        if self.error is not None:  # why, in words (a timeout, or a refusal explained)
+            return f"{self.label}: {self.error}"
+        return f"{self.label}: refused ({result_name(self.result)})"
 
     def wait(self, timeout_s: float | None = None) -> bool:
         """Block until done (for threads other than the link's); True if done."""

@@ -46,7 +46,7 @@ from gcs.events import (
     TransferHandle,
 )
 from gcs.guided import ClockEstimate, GuidedLegRunner
-from gcs.link_commands import LinkCommands
+from gcs.link_commands import LinkCommands, Refusal
 from gcs.link_transfers import MissionTransfers, Transfer
 from gcs.mission_plan import UploadPlan
 from gcs.params import ParamClient, ParamEntry
@@ -131,7 +131,9 @@ class VehicleLink(LinkCommands, MissionTransfers):
         self._broken_listeners: set[int] = set()  # id()s of listeners that raised
         self.listener_errors = 0  # exceptions raised by listeners
         self._log_history: deque[LogEvent] = deque(maxlen=50)
-        self._texts: deque[tuple[float, str]] = deque(maxlen=20)
+        self._texts: deque[tuple[int, float, int, str]] = deque(maxlen=20)  # (n, now, sev, text)
+        self._texts_heard = 0  # the vehicle's STATUSTEXTs so far (numbers them)
+        self._refusals: list[Refusal] = []
         self._lock = threading.RLock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -304,7 +306,8 @@ class VehicleLink(LinkCommands, MissionTransfers):
 
     def _vehicle_text(self, done: tuple[int, str], now: float) -> None:
         severity, text = done
-        self._texts.append((now, text))
+        self._texts.append((self._texts_heard, now, severity, text))
+        self._texts_heard += 1
         label = announced_controller(text)
         if label is not None:
             self._controller_announced(label)
@@ -314,7 +317,13 @@ class VehicleLink(LinkCommands, MissionTransfers):
         """The vehicle's STATUSTEXTs of the last ``within_s`` seconds (GCS clock)."""
         with self._lock:
             now = self._clock()
-            return [text for t, text in self._texts if now - t <= within_s]
+            return [text for _n, t, _severity, text in self._texts if now - t <= within_s]
+
+    def _warning_since(self, first: int) -> str | None:
+        """The first warning (or worse) among the vehicle's texts numbered ``first`` on
+        (``_texts_heard`` when a command went out): why it refused that command, if said."""
+        return next((text for n, _t, severity, text in self._texts
+                     if n >= first and severity <= mavlink2.MAV_SEVERITY_WARNING), None)
 
     def _timers(self, now: float) -> None:
         period = 1.0  # s of GCS (wall) time, like QGroundControl and MAVProxy

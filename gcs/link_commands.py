@@ -1,6 +1,12 @@
 """The link's commands: COMMAND_LONGs (arm, modes, takeoff, mission start, land, RTL),
 parameters (fetch, set) and the controller (CTRL_TYPE). A new command goes here.
 
+Starting a mission from the ground (``arm_and_start_mission``) is three commands, each
+sent once the one before is accepted, as QGroundControl does for ArduCopter: GUIDED (a
+mode it can be armed in; skipped when already in it), arm, MISSION_START (AUTO: the
+takeoff item lifts it off). A refusal stops the sequence and is logged once with the
+vehicle's reason (its STATUSTEXT, which may trail the COMMAND_ACK).
+
 ``LinkCommands`` is a part of ``gcs.link.VehicleLink`` (which supplies the lock, the
 clock, ``_send``, ``_target`` and ``_log``); every public method is thread-safe and
 returns a handle that ends on the vehicle's answer. ``_command_replies`` and
@@ -11,19 +17,64 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from gcs.commands import CommandHandle, Commands
+from gcs.commands import CommandHandle, Commands, result_name
 from gcs.controller import CTRL_TYPE, ControllerHandle, ControllerSelect
 from gcs.events import ParamEvent
 from gcs.guided import CMD_DO_SET_MODE, CUSTOM_MODE_FLAG
+from gcs.mission_plan import UploadPlan
 from gcs.params import ParamClient, ParamSetHandle
-from gcs.vehicle_state import VehicleState, mode_number
+from gcs.vehicle_state import Snapshot, VehicleState, mode_number
 
 Message = mavlink2.MAVLink_message
 FORCE_DISARM = 21196.0
 CMD_GET_HOME_POSITION = mavlink2.MAV_CMD_GET_HOME_POSITION
+CMD_ARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
+CMD_MISSION_START = mavlink2.MAV_CMD_MISSION_START
+NO_MISSION = mavlink2.MISSION_STATE_NO_MISSION
+NO_PLAN_TOTAL = 65535
+"""MISSION_CURRENT.total of a vehicle without a mission (UINT16_MAX)."""
+REASON_WAIT_S = 0.5
+"""How long (GCS s) a refused step waits for the vehicle's STATUSTEXT saying why."""
+Step = tuple[str, int, tuple[float, ...]]
+"""(label, command, params) of one step of a command sequence."""
+
+
+def vehicle_holds_mission(snap: Snapshot) -> bool | None:
+    """Whether the vehicle's MISSION_CURRENT says it holds a mission (None: it has not
+    said, or it sends no mission state and a zero total, as older vehicles do)."""
+    state, total = snap.mission_state, snap.mission_total
+    if state == NO_MISSION or total == NO_PLAN_TOTAL:
+        return False
+    if state in (None, mavlink2.MISSION_STATE_UNKNOWN):
+        return True if total else None
+    return bool(total)
+
+
+def mission_start_problem(snap: Snapshot, plan: UploadPlan | None) -> str:
+    """Why a disarmed vehicle cannot be armed and started on its mission now ('' if it
+    can). The vehicle's word on its mission wins; without it, ``plan`` (the mission the
+    GCS uploaded or downloaded) must be known."""
+    if not snap.connected:
+        why = "link lost" if snap.ever_connected else "no heartbeat yet"
+        return f"not connected to a vehicle ({why})"
+    holds = vehicle_holds_mission(snap)
+    if holds is False or (holds is None and plan is None):
+        return "no mission on the vehicle (select a mission file and upload it with u)"
+    return ""
+
+
+@dataclass
+class Refusal:
+    """A refused step of a sequence, waiting up to ``until_s`` for the vehicle's reason."""
+
+    done: CommandHandle
+    step: CommandHandle
+    texts_before: int
+    until_s: float
 
 
 class LinkCommands:
@@ -36,8 +87,11 @@ class LinkCommands:
     params: ParamClient
     _legs_done: set[int]
     _controller_select: ControllerSelect | None
+    _refusals: list[Refusal]
+    _texts_heard: int
+    plan: UploadPlan | None
     # VehicleLink supplies _send(msg) -> bool, _target() -> (sysid, compid),
-    # _log(level, text) and _emit(event).
+    # _log(level, text), _emit(event), _make_snapshot(now) and _warning_since(t).
 
     # ---- the round -----------------------------------------------------------------
 
@@ -68,6 +122,7 @@ class LinkCommands:
         if select is not None:
             select.poll(now)
             self._controller_settled()
+        self._explain_refusals(now)
 
     # ---- commands ------------------------------------------------------------------
 
@@ -149,6 +204,71 @@ class LinkCommands:
         done = CommandHandle("fly mission", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,))
         return self._in_mode_then("AUTO", done, "arm", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM,
                                   1.0)
+
+    def arm_and_start_mission(self) -> CommandHandle:
+        """From the ground: GUIDED (unless in it), arm, MISSION_START, each once the one
+        before is accepted (see module doc). ValueError, with nothing sent, if the
+        vehicle is not connected or holds no mission (``mission_start_problem``). The
+        handle ends with MISSION_START's result, or with the first refusal: its
+        ``message`` says which step and why ('start mission: not started: arm refused
+        (DENIED): PreArm: ...')."""
+        with self._lock:
+            why = mission_start_problem(self._make_snapshot(self._clock()), self.plan)
+            if why:
+                raise ValueError(why)
+            done = CommandHandle("start mission", CMD_MISSION_START, (0.0, 0.0))
+            steps: list[Step] = []
+            if self.state.mode != "GUIDED":
+                steps.append(("mode GUIDED", CMD_DO_SET_MODE,
+                              (CUSTOM_MODE_FLAG, float(mode_number("GUIDED")))))
+            steps += [("arm", CMD_ARM, (1.0,)), ("start mission", CMD_MISSION_START, (0.0, 0.0))]
+            self._run_steps(done, steps)
+            return done
+
+    def _run_steps(self, done: CommandHandle, steps: list[Step]) -> None:
+        """Send ``steps[0]``; once it is accepted, the rest. ``done`` ends with the last
+        step's result, or with the first refusal (``_refused``)."""
+        label, command, params = steps[0]
+        texts_before = self._texts_heard
+        if command == CMD_MISSION_START:
+            self._legs_done.clear()
+            self.state.forget_mission_progress()
+
+        def after(h: CommandHandle) -> None:
+            if not h.accepted:
+                self._refused(done, h, texts_before)
+            elif len(steps) > 1:
+                self._run_steps(done, steps[1:])
+            else:
+                done.finish(h.result)
+
+        self._command(label, command, params, after)
+
+    def _refused(self, done: CommandHandle, step: CommandHandle, texts_before: int) -> None:
+        """A step was refused or went unanswered: end ``done`` once the vehicle's reason
+        is heard (a warning text after ``texts_before``), or ``REASON_WAIT_S`` later; at
+        once for an unanswered step."""
+        wait_s = REASON_WAIT_S if step.result is not None else 0.0
+        self._refusals.append(Refusal(done, step, texts_before, self._clock() + wait_s))
+        self._explain_refusals(self._clock())
+
+    def _explain_refusals(self, now: float) -> None:
+        for r in list(self._refusals):
+            reason = self._warning_since(r.texts_before) if r.step.result is not None else None
+            if reason is None and now < r.until_s:
+                continue
+            self._refusals.remove(r)
+            step = r.step
+            if step.result is not None:
+                text = f"not started: {step.label} refused ({result_name(step.result)})"
+            else:
+                text = f"not started: {step.label}: {step.error}"
+            if reason:
+                text += f": {reason}"
+            if step.command == CMD_MISSION_START:
+                text += " (the vehicle is armed: d disarms it)"
+            r.done.finish(step.result, text)
+            self._log("error", r.done.message)
 
     def land(self) -> CommandHandle:
         return self.command("land", mavlink2.MAV_CMD_NAV_LAND, 0, 0, 0, float("nan"))

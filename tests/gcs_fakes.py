@@ -4,6 +4,8 @@ from ``autopilot.mavlink``). Everything runs on the test's fake time."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
@@ -39,6 +41,11 @@ class FakeVehicle:
 
     ``speedup`` maps GCS seconds to vehicle seconds. ``refuse`` maps a command id to the
     MAV_RESULT it answers (with a STATUSTEXT saying why); ``silent`` commands get no ACK.
+    As the autopilot's vehicle: ``prearm`` (non-empty) refuses arming with DENIED and then
+    the STATUSTEXT 'PreArm: <prearm>' (the reason trails the ACK), MISSION_START without
+    a mission is DENIED ('Mission start refused: no mission'), and armed in AUTO with a
+    mission it flies: it climbs to ``climb_to_m``, MISSION_CURRENT says ACTIVE and
+    EXTENDED_SYS_STATE IN_AIR (both sent when they change).
     """
 
     speedup: float = 1.0
@@ -53,6 +60,9 @@ class FakeVehicle:
     alive: bool = True
     announce: bool = True
     home: tuple[float, float, float] | None = (47.397742, 8.545594, 488.0)
+    prearm: str = ""
+    climb_to_m: float = 3.0
+    in_air: bool = False
 
     def __post_init__(self) -> None:
         self.mav = R.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -67,6 +77,7 @@ class FakeVehicle:
         self._next_hb = 0.0
         self._next_pos = 0.0
         self._sent = 0
+        self._status: tuple[int, ...] | None = None  # last MISSION_CURRENT/landed state sent
 
     # ---- wire ------------------------------------------------------------------------
 
@@ -113,15 +124,42 @@ class FakeVehicle:
         elif kind == "MISSION_SET_CURRENT":
             self.set_seq(msg.seq)
 
+    @property
+    def flying_mission(self) -> bool:
+        """Armed in AUTO with a mission: flying it."""
+        return self.armed and self.custom_mode == MODES["AUTO"] and bool(self.missions.items)
+
+    def mission_state(self) -> int:
+        """MISSION_CURRENT.mission_state."""
+        if not self.missions.items:
+            return R.MISSION_STATE_NO_MISSION
+        return R.MISSION_STATE_ACTIVE if self.flying_mission else R.MISSION_STATE_NOT_STARTED
+
+    def _refusal(self, msg: R.MAVLink_message) -> str:
+        """Why the vehicle refuses a command ('' if it does not), as the real one says."""
+        cmd = msg.command
+        if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM and msg.param1 == 1.0 and self.prearm:
+            return f"PreArm: {self.prearm}"
+        if cmd == R.MAV_CMD_MISSION_START and not self.missions.items:
+            return "Mission start refused: no mission"
+        return ""
+
     def _command(self, msg: R.MAVLink_message, now: float) -> None:
         cmd = msg.command
         if cmd in self.silent:
             return
         result = self.refuse.get(cmd, R.MAV_RESULT_ACCEPTED)
+        why = self._refusal(msg) if result == R.MAV_RESULT_ACCEPTED else ""
+        if why:
+            self.emit(self.mav.command_ack_encode(cmd, R.MAV_RESULT_DENIED, 0, 0,
+                                                  msg.get_srcSystem(), msg.get_srcComponent()))
+            self.emit(self.mav.statustext_encode(R.MAV_SEVERITY_WARNING, why.encode()))
+            return
         if result != R.MAV_RESULT_ACCEPTED:
             self.emit(self.mav.statustext_encode(R.MAV_SEVERITY_CRITICAL, b"PreArm: test refusal"))
         elif cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
             self.armed = msg.param1 == 1.0
+            self.in_air = self.in_air and self.armed
         elif cmd == R.MAV_CMD_DO_SET_MODE:
             self.custom_mode = int(msg.param2)
         elif cmd == R.MAV_CMD_MISSION_START:
@@ -148,7 +186,21 @@ class FakeVehicle:
 
     def set_seq(self, seq: int) -> None:
         self.mission_seq = seq
-        self.emit(self.mav.mission_current_encode(seq, len(self.missions.items), 0, 0))
+        self._send_status(force=True)
+
+    def _send_status(self, force: bool = False) -> None:
+        """MISSION_CURRENT and EXTENDED_SYS_STATE, when they changed (or ``force``)."""
+        self.in_air = self.in_air or self.flying_mission
+        status = (self.mission_seq, len(self.missions.items), self.mission_state(),
+                  int(self.in_air))
+        if status == self._status and not force:
+            return
+        self._status = status
+        seq, total, state, _ = status
+        self.emit(self.mav.mission_current_encode(seq, total, state, 0))
+        self.emit(self.mav.extended_sys_state_encode(
+            R.MAV_VTOL_STATE_UNDEFINED,
+            R.MAV_LANDED_STATE_IN_AIR if self.in_air else R.MAV_LANDED_STATE_ON_GROUND))
 
     def step(self, now: float) -> None:
         """Heartbeat at 1 Hz and position at 20 Hz (vehicle time), params as due."""
@@ -168,8 +220,12 @@ class FakeVehicle:
             self.emit(self.mav.heartbeat_encode(
                 R.MAV_TYPE_TRICOPTER, R.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.custom_mode,
                 R.MAV_STATE_ACTIVE if self.armed else R.MAV_STATE_STANDBY))
+        self._send_status()
         if vt >= self._next_pos:
             self._next_pos = vt + 0.05
+            n, e, d = self.pos_ned
+            if self.flying_mission and d > -self.climb_to_m:  # climbs at 1 m/s
+                self.pos_ned = (n, e, max(d - 0.05, -self.climb_to_m))
             self.emit(self.mav.local_position_ned_encode(
                 self.time_boot_ms(now), *self.pos_ned, 0.0, 0.0, 0.0))
 
@@ -213,6 +269,21 @@ class FakeTransport:
     def close(self) -> None:
         self.closed = True
 
+
+class LiveTransport(FakeTransport):
+    """A FakeTransport whose vehicle runs on ``clock``: each ``receive`` (the link's round,
+    under the link's lock) first steps the vehicle to ``clock()``. A VehicleLink thread
+    on the same clock then drives both, for app tests on the real link."""
+
+    def __init__(self, vehicle: FakeVehicle, clock: Callable[[], float] = time.monotonic
+                 ) -> None:
+        super().__init__(vehicle)
+        self.clock = clock
+
+    def receive(self) -> list[tuple[str, R.MAVLink_message]]:
+        self.now = self.clock()
+        self.vehicle.step(self.now)
+        return super().receive()
 
 
 class FakeLink:
@@ -265,6 +336,9 @@ class FakeLink:
 
     def start_mission(self):
         self._call("start")
+
+    def arm_and_start_mission(self):
+        self._call("arm_and_start")
 
     def hold(self):
         self._call("hold")

@@ -10,9 +10,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from rich.console import Console
 from textual import events
-from textual.widgets import DataTable, Input, Label
+from textual.widgets import Button, DataTable, Footer, Input, Label
+from textual.widgets._footer import FooterKey
 
 from autopilot.mission.interchange import load_any_mission
 from autopilot.vehicle.settings import VehicleSettings
@@ -21,11 +23,12 @@ from gcs.events import LogEvent, ParamEvent, PlanEvent, SnapshotEvent, TransferE
 from gcs.link import VehicleLink
 from gcs.mission_plan import build_plan
 from gcs.params import ParamEntry
+from gcs.screens.confirm import ConfirmScreen
 from gcs.screens.params import ParamsScreen
 from gcs.vehicle_state import Snapshot
 from gcs.widgets.braille import BrailleCanvas, Viewport
 from gcs.widgets.mission_panel import item_states
-from tests.gcs_fakes import FakeLink
+from tests.gcs_fakes import FakeLink, FakeVehicle, LiveTransport
 from tests.gcs_vehicle import Autopilot, autopilot_available, free_udp_port, needs_autopilot
 
 try:
@@ -80,6 +83,12 @@ async def wait_until(pilot, predicate: Callable[[], bool], what: str,
             extra = f"\n{detail()}" if detail is not None else ""
             pytest.fail(f"timed out after {timeout_s:g} s waiting for {what}{extra}")
         await pilot.pause(0.02)
+
+
+def confirm_shown(app: GcsApp) -> bool:
+    """The confirmation screen is up and composed (its question label mounted)."""
+    return isinstance(app.screen, ConfirmScreen) and bool(
+        app.screen.query("#confirm-question"))
 
 
 @pytest.fixture
@@ -137,17 +146,24 @@ async def test_lost_link_is_shown_and_clears(link):
         assert "CONNECTED" in text_of(panel) and not panel.has_class("lost")
 
 
-async def test_keys_and_buttons_send_commands(link):
+def footer_key(app, action: str) -> FooterKey:
+    """The Footer's key for ``action`` on the current screen."""
+    return next(k for k in app.screen.query(FooterKey) if k.action == action)
+
+
+async def test_keys_and_footer_clicks_send_commands(link):
     app = GcsApp(link, MISSIONS)
     async with app.run_test(size=SIZE) as pilot:
-        link.emit(SnapshotEvent(connected(ctrl_type=0)))
-        await wait_until(pilot, lambda: "CONNECTED" in text_of(app.flight.link_panel),
+        # armed, so that Start sends MISSION_START at once (disarmed it asks first)
+        link.emit(SnapshotEvent(connected(ctrl_type=0, armed=True)))
+        await wait_until(pilot, lambda: "CONNECTED" in text_of(app.flight.link_panel)
+                         and app.flight.link.snapshot().armed,
                          "the link panel to show CONNECTED")
         for key in "adtshlrc":
             await pilot.press(key)
-        await pilot.click("#btn-arm")
+        await pilot.click(footer_key(app, "arm"))
         await wait_until(pilot, lambda: len(link.calls) >= 9,
-                         "nine commands (eight keys and the Arm button)",
+                         "nine commands (eight keys and a click on the Footer's Arm)",
                          detail=lambda: link.calls)
         assert link.calls == [("arm",), ("disarm",), ("takeoff", 3.0), ("start",), ("hold",),
                               ("land",), ("rtl",), ("cycle_controller",), ("arm",)]
@@ -163,6 +179,208 @@ async def test_refused_command_and_statustext_in_log(link):
                          "the refusal in the log", detail=lambda: app.flight.log_panel.texts)
         assert app.flight.log_panel.texts[-2:] == ["vehicle: PreArm: vehicle not at rest",
                                                    "arm: refused (FAILED)"]
+
+
+def screen_lines(app) -> list[str]:
+    """The current screen as rendered, one string per terminal row."""
+    return ["".join(segment.text for segment in strip)
+            for strip in app.screen._compositor.render_strips()]
+
+
+async def test_footer_shows_each_key_once(link):
+    """One key bar (Textual's Footer): every shown binding once, with its description."""
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        f = app.flight
+        expected = [(b.key, b.description) for b in f.BINDINGS if b.show]
+        expected += [("q", "Quit"), ("ctrl+p", "palette")]
+        await wait_until(pilot, lambda: len(f.query(FooterKey)) == len(expected),
+                         "the Footer's keys", detail=lambda: list(f.query(FooterKey)))
+        assert len(f.query(Footer)) == 1 and not f.query(Button)  # no second key bar
+        shown = [(k.key, k.description) for k in f.query(FooterKey)]
+        assert shown == expected
+        await wait_until(pilot, lambda: "a Arm" in screen_lines(app)[-1],
+                         "the Footer painted", detail=lambda: screen_lines(app)[-3:])
+        lines = screen_lines(app)
+        screen, footer = "\n".join(lines), lines[-1]
+        for k in f.query(FooterKey):  # as painted: "a Arm", ..., "^p palette"
+            shown_as = f"{k.key_display} {k.description}"
+            assert footer.count(shown_as) == 1 and screen.count(shown_as) == 1, shown_as
+        assert "Arm (a)" not in screen and "(s)" not in screen  # the old button bar
+
+
+# ---- Start (s): arm and start from the ground, after a yes ----------------------------
+
+
+@pytest.fixture
+def live():
+    """The real VehicleLink on its thread, over a FakeVehicle it steps (wall clock)."""
+    vehicle = FakeVehicle()
+    real = VehicleLink(transport=LiveTransport(vehicle))
+    real.start()
+    yield vehicle, real
+    real.stop()
+
+
+def sent_commands(vehicle: FakeVehicle, since: int = 0) -> list[int]:
+    """COMMAND_LONG ids the vehicle got, from its ``since``-th on (retries left out)."""
+    return [m.command for m in vehicle.commands[since:] if m.confirmation == 0]
+
+
+MODE, ARM, START = (mavlink2.MAV_CMD_DO_SET_MODE, mavlink2.MAV_CMD_COMPONENT_ARM_DISARM,
+                    mavlink2.MAV_CMD_MISSION_START)
+
+
+async def connect_and_upload(app: GcsApp, pilot, vehicle: FakeVehicle) -> None:
+    """Wait for the link, upload square.yaml, wait until the vehicle reports it."""
+    f = app.flight
+    await wait_until(pilot, lambda: "CONNECTED" in text_of(f.link_panel),
+                     "the link panel to show CONNECTED")
+    panel = f.mission_panel
+    panel.query_one("#mission-files").highlighted = [p.name for p in panel.files].index(
+        "square.yaml")
+    await wait_until(pilot, lambda: panel.selected_path is not None
+                     and panel.selected_path.name == "square.yaml", "square.yaml selected")
+    await press(app, pilot, "u")
+    status = panel.query_one("#mission-status", Label)
+    await wait_until(pilot, lambda: "upload done" in text_of(status) and panel.plan is not None
+                     and f.link.snapshot().mission_total == 7,
+                     "the upload done and the vehicle reporting 7 items",
+                     detail=lambda: (text_of(status), f.link.snapshot().mission_total))
+
+
+async def test_start_on_a_disarmed_vehicle_asks_then_arms_and_flies(live):
+    vehicle, real = live
+    app = GcsApp(real, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        f = app.flight
+        await connect_and_upload(app, pilot, vehicle)
+        before = len(vehicle.commands)
+        await press(app, pilot, "s")
+        await wait_until(pilot, lambda: confirm_shown(app),
+                         "the confirmation", detail=lambda: f.log_panel.texts)
+        question = text_of(app.screen.query_one("#confirm-question", Label))
+        assert question == "Arm and start the mission? y/n"
+        assert "square (6 items)" in text_of(app.screen.query_one("#confirm-detail", Label))
+        keys = [("y", "Yes"), ("n", "No"), ("escape", "Cancel")]  # a modal: only its own
+        await wait_until(pilot, lambda: [(k.key, k.description) for k in app.screen.query(
+            FooterKey)] == keys, "the question's keys in its Footer",
+                         detail=lambda: [(k.key, k.description) for k in app.screen.query(
+                             FooterKey)])
+        assert sent_commands(vehicle, before) == []  # asking sends nothing
+        await press(app, pilot, "y")
+        snap = f.vehicle_panel
+
+        def flying() -> bool:
+            s = snap.snapshot
+            return (s is not None and s.armed and s.mode == "AUTO"
+                    and s.landed_state == "IN_AIR"
+                    and s.mission_state == mavlink2.MISSION_STATE_ACTIVE
+                    and (s.altitude_m or 0.0) > 0.5)
+
+        await wait_until(pilot, flying, "the vehicle armed, in AUTO, in the air, climbing",
+                         detail=lambda: (snap.snapshot, f.log_panel.texts))
+        assert app.screen is f
+        assert sent_commands(vehicle, before) == [MODE, ARM, START]  # GUIDED, arm, start
+        assert vehicle.flying_mission and vehicle.in_air
+
+        def shown() -> bool:  # the panel redraws after the snapshot changes
+            text = text_of(f.vehicle_panel)
+            return "AUTO" in text and "ARMED" in text and "in air" in text
+
+        await wait_until(pilot, shown, "the vehicle panel showing AUTO, ARMED, in air",
+                         detail=lambda: text_of(f.vehicle_panel))
+        log = f.log_panel.texts
+        assert "> arm and start mission" in log
+        assert log.index("mode GUIDED: accepted") < log.index("arm: accepted") \
+            < log.index("start mission: accepted")
+
+
+async def test_start_cancelled_sends_nothing(live):
+    vehicle, real = live
+    app = GcsApp(real, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        f = app.flight
+        await connect_and_upload(app, pilot, vehicle)
+        before = len(vehicle.commands)
+        for answer in ("n", "escape"):
+            await press(app, pilot, "s")
+            await wait_until(pilot, lambda: confirm_shown(app),
+                             "the confirmation")
+            cancelled = f.log_panel.texts.count("start mission: cancelled (nothing sent)")
+            await press(app, pilot, answer)
+            await wait_until(pilot, lambda c=cancelled: app.screen is f and f.log_panel.texts
+                             .count("start mission: cancelled (nothing sent)") == c + 1,
+                             f"{answer} to close the question", detail=lambda: f.log_panel.texts)
+        assert sent_commands(vehicle, before) == []
+        assert not vehicle.armed and not real.snapshot().armed
+
+
+async def test_start_without_a_mission_says_why_and_sends_nothing(live):
+    vehicle, real = live
+    app = GcsApp(real, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        f = app.flight
+        await wait_until(pilot, lambda: real.snapshot().mission_state
+                         == mavlink2.MISSION_STATE_NO_MISSION,
+                         "the vehicle to report no mission", detail=real.snapshot)
+        before = len(vehicle.commands)
+        await press(app, pilot, "s")
+        why = ("start mission: no mission on the vehicle (select a mission file and upload it "
+               "with u)")
+        await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
+                         detail=lambda: f.log_panel.texts)
+        assert app.screen is f  # nothing asked
+        assert sent_commands(vehicle, before) == [] and not vehicle.armed
+
+
+async def test_start_without_a_vehicle_says_why_and_sends_nothing(link):
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        f = app.flight
+        await press(app, pilot, "s")
+        why = "start mission: not connected to a vehicle (no heartbeat yet)"
+        await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
+                         detail=lambda: f.log_panel.texts)
+        link.emit(SnapshotEvent(connected(connected=False, heartbeat_age_s=3.0)))
+        await wait_until(pilot, lambda: f.link_panel.snapshot is not None
+                         and f.link_panel.snapshot.ever_connected, "the LOST snapshot")
+        await press(app, pilot, "s")
+        why = "start mission: not connected to a vehicle (link lost)"
+        await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
+                         detail=lambda: f.log_panel.texts)
+        assert app.screen is f and link.calls == []
+
+
+async def test_start_when_arming_is_refused_shows_the_vehicles_reason(live):
+    vehicle, real = live
+    vehicle.prearm = "vehicle is not level"
+    app = GcsApp(real, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        f = app.flight
+        await connect_and_upload(app, pilot, vehicle)
+        before = len(vehicle.commands)
+        await press(app, pilot, "s")
+        await wait_until(pilot, lambda: confirm_shown(app),
+                         "the confirmation")
+        await press(app, pilot, "y")
+        why = ("start mission: not started: arm refused (DENIED): PreArm: vehicle is not "
+               "level")
+        await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
+                         detail=lambda: f.log_panel.texts)
+        assert "vehicle: PreArm: vehicle is not level" in f.log_panel.texts
+        assert sent_commands(vehicle, before) == [MODE, ARM]  # no MISSION_START
+        assert not vehicle.armed and vehicle.custom_mode == 4  # disarmed, in GUIDED
+
+
+async def test_start_on_an_armed_vehicle_starts_at_once(link):
+    app = GcsApp(link, MISSIONS)
+    async with app.run_test(size=SIZE) as pilot:
+        link.emit(SnapshotEvent(connected(armed=True, mode="GUIDED", custom_mode=4)))
+        await wait_until(pilot, lambda: link.snapshot().armed, "the armed snapshot")
+        await press(app, pilot, "s")
+        await wait_until(pilot, lambda: link.calls, "the start call")
+        assert link.calls == [("start",)] and app.screen is app.flight
 
 
 async def test_broken_mission_file_is_not_uploaded(link, tmp_path):
@@ -402,8 +620,9 @@ async def _fly_square(app: GcsApp, real_link: VehicleLink) -> None:
         await wait_until(pilot, lambda: "CONNECTED" in text_of(f.link_panel),
                          "the link panel to show CONNECTED", timeout_s=START_S)
         # Armed on the ground without a takeoff, the vehicle disarms itself after
-        # DISARM_DELAY (10 s vehicle time: 0.5 s at 20x), less than a loaded machine may
-        # take between two key presses. This test is about flying the mission: timer off.
+        # DISARM_DELAY (10 s vehicle time: 0.5 s at 20x). Start sends MISSION_START one
+        # round trip after the arm is accepted, but a loaded machine may stall longer.
+        # This test is about flying the mission: timer off.
         no_idle_disarm = real_link.set_param("DISARM_DELAY", 0)
         await wait_until(pilot, lambda: no_idle_disarm.done, "the vehicle to echo DISARM_DELAY")
         assert no_idle_disarm.accepted, no_idle_disarm.message
@@ -420,7 +639,11 @@ async def _fly_square(app: GcsApp, real_link: VehicleLink) -> None:
         status = panel.query_one("#mission-status", Label)
         await wait_until(pilot, lambda: "upload done" in text_of(status), "'upload done'",
                          detail=lambda: text_of(status))
-        await press(app, pilot, "a", "s")
+        await press(app, pilot, "s")
+        await wait_until(pilot, lambda: confirm_shown(app),
+                         "the question 'Arm and start the mission?'",
+                         detail=lambda: "\n".join(f.log_panel.texts))
+        await press(app, pilot, "y")
         table = panel.query_one(DataTable)
         await wait_until(pilot, lambda: f.vehicle_panel.snapshot.armed, "the vehicle to arm",
                          detail=lambda: "\n".join(f.log_panel.texts))
@@ -568,3 +791,23 @@ def test_snapshot_parameters_screen(snap_compare):
     link.table["CTRL_TYPE"] = ParamEntry("CTRL_TYPE", 1.0, 2, 4)
     app = GcsApp(link, MISSIONS)
     assert snap_compare(app, terminal_size=SIZE, press=["p"])
+
+
+@needs_snapshots
+def test_snapshot_start_confirmation(snap_compare):
+    link = FakeLink()
+    app = GcsApp(link, MISSIONS)
+
+    async def run_before(pilot) -> None:
+        plan = build_plan(load_any_mission(MISSIONS / "square.yaml"))
+        link.emit(PlanEvent(plan, plan.mission))
+        link.emit(SnapshotEvent(connected()))
+        f = app.flight
+        await wait_until(pilot, lambda: f.mission_panel.plan is plan
+                         and f.vehicle_panel.snapshot is link.snapshot()
+                         and not f.vehicle_panel.throttle.dirty, "the plan and the snapshot")
+        await press(app, pilot, "s")
+        await wait_until(pilot, lambda: confirm_shown(app)
+                         and len(app.screen.query(FooterKey)) == 3, "the question")
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=run_before)

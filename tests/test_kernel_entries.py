@@ -133,7 +133,11 @@ for combo in sys.argv[1].split(","):
     out[combo] = float(experiment_costs(exp, g)[0]).hex()
 print(json.dumps(out))
 """
-ALL = "paper:pid,paper:ibsm,full:pid,full:ibsm"
+# Two combinations that differ in plant and controller: the full plant's IBSM is where
+# compiled and cache-loaded code once differed, and two combinations compiled by two
+# processes into one cache are what once overwrote each other's files.  (Each entry
+# compiles for 10-20 s, so the tests keep to these two.)
+ALL = "paper:pid,full:ibsm"
 
 
 def _costs_in_child(cache: Path, combos: str = ALL) -> dict[str, str]:
@@ -142,25 +146,37 @@ def _costs_in_child(cache: Path, combos: str = ALL) -> dict[str, str]:
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)
-def test_kernels_compiled_here_and_loaded_from_the_cache_give_the_same_bits(tmp_path):
-    """The first process compiles (and caches) the entries, the second loads them: the
-    step-test costs on both plants must agree to the last bit.  With FMA contraction or
-    reassociation allowed they did not (the full plant's IBSM cost moved by 1e-16, as
-    the machine code depended on what the process had compiled before)."""
-    cache = tmp_path / "cache"
-    compiled = _costs_in_child(cache)
-    loaded = _costs_in_child(cache)
-    assert loaded == compiled
+def test_cached_kernels_give_the_bits_they_gave_compiled_in_any_process(tmp_path):
+    """Step-test costs, bit for bit, three ways:
 
-
-@pytest.mark.slow
-@pytest.mark.timeout(900)
-def test_processes_caching_different_entries_never_load_each_others_code(tmp_path):
-    """Two processes compile different plant/controller entries into one cache; a third
-    loads all four.  It must get what a process on a cache of its own computes: when the
-    entries shared one cache name, their numbered data files could be overwritten by
-    another combination's, and a vehicle flew another controller's code."""
+    - compiled (and cached) by a first process, then loaded by a second: they must agree.
+      With FMA contraction or reassociation allowed they did not (the full plant's IBSM
+      cost moved by 1e-16: the machine code depended on what the process had compiled
+      before).
+    - two processes each compiling one of the combinations into one shared cache, then a
+      third loading both: it must get what the process on a cache of its own computed.
+      When the entries shared one cache name, their numbered data files could be
+      overwritten by another combination's, and a vehicle flew another controller's code.
+    """
+    own = tmp_path / "own"
+    compiled = _costs_in_child(own)
+    assert _costs_in_child(own) == compiled            # loaded from the cache
     shared = tmp_path / "shared"
-    _costs_in_child(shared, "paper:pid,full:ibsm")
-    _costs_in_child(shared, "paper:ibsm,full:pid")
-    assert _costs_in_child(shared) == _costs_in_child(tmp_path / "alone")
+    for combo in ALL.split(","):
+        _costs_in_child(shared, combo)
+    assert _costs_in_child(shared) == compiled         # both loaded, neither clobbered
+
+
+def test_warmup_covers_every_entry_and_leaves_it_compiled():
+    """``autopilot.flight.warmup`` names all twelve entries, and after ``compile_entry``
+    the entry a flight uses has a compiled signature (numba's dispatcher)."""
+    from autopilot.control import registry
+    from autopilot.flight import closed_loop, warmup
+
+    order = list(warmup.entries())
+    assert len(order) == len(set(order)) == 2 * len(registry.names()) * 2
+    assert warmup.compile_entry("paper", "ibsm", "batch") > 0.0
+    ctrl = registry.spec("ibsm").ctrl_type
+    assert closed_loop._entries(PLANT_PAPER, ctrl)[1].signatures
+    with pytest.raises(ValueError, match="unknown entry kind"):
+        warmup.compile_entry("paper", "pid", "swarm")

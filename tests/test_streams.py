@@ -29,7 +29,11 @@ def test_default_table_matches_design():
     assert DEFAULT_STREAM_HZ["GPS_RAW_INT"] == 5.0
     assert DEFAULT_STREAM_HZ["VFR_HUD"] == 4.0
     assert DEFAULT_STREAM_HZ["SERVO_OUTPUT_RAW"] == 10.0
-    assert len(DEFAULT_STREAM_HZ) == 15
+    # ArduPilot's, at the 4 Hz DroneKit and MAVProxy ask ArduCopter for
+    assert DEFAULT_STREAM_HZ["EKF_STATUS_REPORT"] == 4.0
+    assert DEFAULT_STREAM_HZ["VIBRATION"] == 4.0
+    assert DEFAULT_STREAM_HZ["RC_CHANNELS"] == 4.0
+    assert len(DEFAULT_STREAM_HZ) == 18
     assert all(message_id(name) is not None for name in DEFAULT_STREAM_HZ)
     with pytest.raises(TypeError):
         DEFAULT_STREAM_HZ["ATTITUDE"] = 1.0  # type: ignore[index]
@@ -41,6 +45,9 @@ def test_id_name_mapping():
     assert message_id("HEARTBEAT") == 0
     assert message_id("NOT_A_MESSAGE") is None
     assert message_name(99999) is None
+    # PROTOCOL_VERSION (common.xml id 300) is missing from pymavlink's dialect
+    assert message_id("PROTOCOL_VERSION") == 300
+    assert message_name(300) == "PROTOCOL_VERSION"
 
 
 def test_everything_due_first_then_at_its_rate():

@@ -5,6 +5,7 @@
     autopilot tune [options]           PSO tuning against ITAE
     autopilot step-response [options]  the tuning stages' step tests
     autopilot campaign FILE [options]  a grid of offline flights on Dask
+    autopilot paper [options]          regenerate the paper's study and a report
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ SUBCOMMANDS = {
     "tune": "autopilot.cli.tune",
     "step-response": "autopilot.cli.step_response",
     "campaign": "autopilot.cli.campaign",
+    "paper": "autopilot.cli.paper",
     "run": "autopilot.cli.run",
 }
 

@@ -2,7 +2,8 @@
 
     autopilot tune --controller NAME [--stage inner|outer|both] [--plant paper|full]
                    [--robust-plant none|paper|full] [--swarm 30] [--iterations 1000]
-                   [--patience N] [--seed N] [--workers N] [--scheduler ADDRESS]
+                   [--patience N] [--seed N | --seeds LIST [--no-acceptance]] [--workers N]
+                   [--scheduler ADDRESS]
                    [--gains FILE] [--bound CH.TERM=LO:HI ...] [--no-ceilings]
                    [--out FILE.yaml] [--json] [--quiet]
 
@@ -14,6 +15,9 @@ exit 2 with a one-line message.
 ``--workers N`` > 1 on an embedded Dask LocalCluster of N one-thread processes;
 ``--scheduler tcp://HOST:PORT`` on a running cluster (``dask scheduler`` and ``dask
 worker ADDRESS --nworkers N --nthreads 1``).  The same seed gives the same gains.
+``--seeds 0-4`` tunes once per seed, prints how far apart the seeds landed (final ITAE
+and every gain) and writes the lowest-cost seed's gains that fly the acceptance
+manoeuvres (``tuning.seed_study``, ``tuning.acceptance``).
 """
 
 from __future__ import annotations
@@ -29,7 +33,9 @@ from autopilot.cli.options import OptionError, sim_params_from_args
 from autopilot.control import registry
 from autopilot.control.gains import Gains, GainsFileError, gains_to_yaml, load_gains_file
 from autopilot.files import write_atomic
+from autopilot.tuning.acceptance import acceptance_failures
 from autopilot.tuning.pso import PsoProgress, PsoSettings
+from autopilot.tuning.seed_study import SeedStudy, parse_seeds, tune_seeds
 from autopilot.tuning.tune import (
     MAX_WIDENINGS,
     WIDEN_FACTOR,
@@ -64,7 +70,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="maximum iterations per stage (default 1000)")
     p.add_argument("--patience", type=int, default=None,
                    help="stop a stage after N iterations without improvement (default off)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
+    p.add_argument("--seeds", metavar="LIST",
+                   help="tune once per seed (e.g. 0-4 or 1,5,9), report the spread of the "
+                        "final ITAE and of each gain, and write the best run's gains "
+                        "that pass the acceptance manoeuvres")
+    p.add_argument("--no-acceptance", action="store_true",
+                   help="with --seeds: keep the lowest-cost seed without flying the "
+                        "acceptance manoeuvres")
     p.add_argument("--workers", type=int, default=1,
                    help="1 (default): evaluate the swarm in this process (numba threads); "
                         "N > 1: on a local Dask cluster of N one-thread processes; with "
@@ -127,16 +140,33 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
     if args.patience is not None and args.patience < 1:
         raise OptionError(f"--patience must be >= 1, got {args.patience}")
     bounds = dict(parse_bound(b) for b in args.bound)
+    if args.seeds is not None and args.seed is not None:
+        raise OptionError("give --seed or --seeds, not both")
+    if args.no_acceptance and args.seeds is None:
+        raise OptionError("--no-acceptance goes with --seeds")
+    if args.seed is not None and args.seed < 0:
+        raise OptionError(f"--seed must be >= 0, got {args.seed}")
     try:
         pso = PsoSettings(swarm_size=args.swarm, max_iterations=args.iterations,
                           patience=args.patience)
         return TuneSettings(controller=args.controller, plant=args.plant,
-                            stages=STAGE_CHOICES[args.stage], pso=pso, seed=args.seed,
+                            stages=STAGE_CHOICES[args.stage], pso=pso,
+                            seed=0 if args.seed is None else args.seed,
                             workers=args.workers, bounds=bounds,
                             robust_plants=robust_plants, ceilings=not args.no_ceilings,
                             scheduler=args.scheduler, max_widenings=args.max_widenings)
     except ValueError as exc:
         raise OptionError(str(exc)) from None
+
+
+def seeds_from_args(args: argparse.Namespace) -> tuple[int, ...] | None:
+    """The --seeds list, or None for a single run; OptionError if malformed."""
+    if args.seeds is None:
+        return None
+    try:
+        return parse_seeds(args.seeds)
+    except ValueError as exc:
+        raise OptionError(f"--seeds: {exc}") from None
 
 
 def initial_gains(args: argparse.Namespace) -> Gains | None:
@@ -208,10 +238,17 @@ def print_gains_table(result: TuneResult) -> None:
 
 
 def _run(args: argparse.Namespace, settings: TuneSettings, params: SimParams,
-         start: Gains | None) -> TuneResult:
-    """Tune with a rich progress bar on stderr (unless --quiet)."""
+         start: Gains | None, seeds: tuple[int, ...] | None) -> TuneResult | SeedStudy:
+    """Tune (once, or once per seed) with a rich progress bar on stderr unless --quiet."""
+    def go(progress: Any) -> TuneResult | SeedStudy:
+        if seeds is None:
+            return tune(settings, params, start, progress)
+        return tune_seeds(settings, seeds, params, start, progress,
+                          on_seed=None if args.json else _print_seed,
+                          accept=None if args.no_acceptance else acceptance_failures)
+
     if args.quiet:
-        return tune(settings, params, start)
+        return go(None)
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -222,18 +259,50 @@ def _run(args: argparse.Namespace, settings: TuneSettings, params: SimParams,
         tasks: dict[str, Any] = {}
 
         def progress(stage: str, p: PsoProgress, rate: float) -> None:
-            if stage not in tasks:
+            if stage not in tasks:  # "inner", or "seed S inner" in a --seeds run
                 tasks[stage] = bar.add_task(f"{settings.controller} {stage}",
                                             total=settings.pso.max_iterations,
                                             best="-", rate="-")
             bar.update(tasks[stage], completed=p.iteration, best=f"{p.best_cost:.5g}",
                        rate=f"{rate / 1e6:.2f} M particle-steps/s")
 
-        result = tune(settings, params, start, progress)
-        for s in result.stages:  # mark early-stopped stages complete
-            if s.stage in tasks:
-                bar.update(tasks[s.stage], total=s.iterations, completed=s.iterations)
-        return result
+        out = go(progress)
+        runs = out.results if isinstance(out, SeedStudy) else (out,)
+        for r in runs:  # mark early-stopped stages complete
+            prefix = "" if seeds is None else f"seed {r.gains.tuning['seed']} "
+            for s in r.stages:
+                if prefix + s.stage in tasks:
+                    bar.update(tasks[prefix + s.stage], total=s.iterations,
+                               completed=s.iterations)
+        return out
+
+
+def _print_seed(seed: int, result: TuneResult) -> None:
+    """One line per finished seed of a --seeds run."""
+    costs = ", ".join(f"{s.stage} {s.cost_before:.5g} -> {s.cost_after:.5g}"
+                      for s in result.stages)
+    print(f"seed {seed}: {costs}; {len(result.at_bound)} gain(s) on a bound; "
+          f"{sum(s.wall_s for s in result.stages):.0f} s", flush=True)
+
+
+def seed_table_text(spread: dict[str, Any]) -> str:
+    """The spread of a --seeds run: final cost per stage, then every gain."""
+    lines = [f"seeds {', '.join(map(str, spread['seeds']))}: best seed "
+             f"{spread['best_seed']} (total ITAE {spread['total_cost'][spread['best_seed']]:.5g})"]
+    for seed, why in spread["rejected"].items():
+        lines.append(f"  seed {seed} not kept: {'; '.join(why)}")
+    if spread["none_accepted"]:
+        lines.append("  warning: no seed passed the acceptance manoeuvres; kept the lowest "
+                     "cost")
+    for st, c in spread["cost_spread"].items():
+        lines.append(f"  {st} final ITAE: min {c['min']:.5g}, median {c['median']:.5g}, "
+                     f"max {c['max']:.5g}")
+    lines.append(f"{'gain':12s} {'best':>10s} {'min':>10s} {'median':>10s} {'max':>10s} "
+                 f"{'max/min':>8s}")
+    for name, g in spread["gains"].items():
+        lines.append(f"{name:12s} {g['best']:10.5g} {g['min']:10.5g} {g['median']:10.5g} "
+                     f"{g['max']:10.5g} {g['max_over_min']:8.3g}")
+    return "\n".join(lines)
 
 
 def _cluster_errors(settings: TuneSettings) -> tuple[type[Exception], ...]:
@@ -250,6 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         settings = settings_from_args(args)
+        seeds = seeds_from_args(args)
         start = initial_gains(args)
         params = sim_params_from_args(args)
         out = Path(args.out or f"tuned_{settings.controller}.yaml")
@@ -259,17 +329,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"autopilot tune: error: {exc}", file=sys.stderr)
         return 2
     try:
-        result = _run(args, settings, params, start)
+        ran = _run(args, settings, params, start, seeds)
     except _cluster_errors(settings) as exc:
         print(f"autopilot tune: error: {exc}", file=sys.stderr)
         return 2
-    write_atomic(out, gains_to_yaml(result.gains))  # the shipped gains stay whole
+    study = ran if isinstance(ran, SeedStudy) else None
+    result = study.best_result if study else ran
+    gains = study.best if study else result.gains
+    write_atomic(out, gains_to_yaml(gains))  # the shipped gains stay whole
     if args.json:
-        print(json.dumps(summary(result, out), indent=2))
+        doc = summary(result, out)
+        if study:
+            doc["seed_study"] = study.spread
+        print(json.dumps(doc, indent=2))
         for h in result.at_bound:
             print(f"warning: {h.text()}: the bound, not the ITAE, chose this gain",
                   file=sys.stderr)
     else:
+        if study:
+            print(seed_table_text(study.spread))
+            print(f"kept seed {study.spread['best_seed']}:")
         for s in result.stages:
             print(f"{settings.controller} {s.stage}: ITAE {s.cost_before:.5g} -> "
                   f"{s.cost_after:.5g} in {s.iterations} iterations ({s.stop_reason}), "

@@ -137,6 +137,7 @@ class CommandHandler:
             CMD.MAV_CMD_GET_MESSAGE_INTERVAL: self._get_interval,
             CMD.MAV_CMD_REQUEST_MESSAGE: self._request_message,
             CMD.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: self._capabilities,
+            CMD.MAV_CMD_REQUEST_PROTOCOL_VERSION: self._protocol_version,
             CMD.MAV_CMD_GET_HOME_POSITION: self._home,
             CMD.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
             CMD.MAV_CMD_DO_SEND_BANNER: self._banner,
@@ -293,6 +294,10 @@ class CommandHandler:
 
     def _capabilities(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
         return ACCEPTED, [self.telemetry.autopilot_version()]
+
+    def _protocol_version(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
+        """MAV_CMD_REQUEST_PROTOCOL_VERSION: ACCEPTED, then PROTOCOL_VERSION (param1 unused)."""
+        return ACCEPTED, [self.telemetry.protocol_version()]
 
     def _home(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
         return ACCEPTED, [self.telemetry.home_position()]

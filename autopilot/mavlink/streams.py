@@ -2,7 +2,8 @@
 
 The scheduler only says *which* messages are due; the vehicle builds and sends them.
 Message names are pymavlink names ('ATTITUDE'); ``message_id`` / ``message_name`` map
-to and from MAVLink message ids through the ardupilotmega dialect.
+to and from MAVLink message ids through the ardupilotmega dialect and the few messages
+it lacks (``extra_messages``: PROTOCOL_VERSION).
 """
 
 from __future__ import annotations
@@ -13,10 +14,17 @@ from types import MappingProxyType
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.mavlink.extra_messages import EXTRA_MESSAGES
+
 _EPS_S = 1e-9  # float slack so a step landing exactly on a slot counts as on time
 
-# docs/design.md §7 default rates, Hz. STATUSTEXT (events) and the on-change
-# MISSION_CURRENT are sent by the vehicle outside the scheduler.
+# Default rates, Hz (the README's "Messages" lists them). STATUSTEXT (events) and the
+# on-change MISSION_CURRENT are sent by the vehicle outside the scheduler.
+# EKF_STATUS_REPORT and VIBRATION (ArduPilot's EXTRA3 stream) and RC_CHANNELS (its RC_CHAN
+# stream): ArduCopter's own SRn_* defaults are 0 Hz, and it streams them at the rate a
+# ground station asks for with REQUEST_DATA_STREAM, which DroneKit's connect() (rate=4)
+# and MAVProxy (streamrate 4) set to 4 Hz.  This vehicle ignores REQUEST_DATA_STREAM and
+# streams without being asked, so it sends them at those 4 Hz.
 DEFAULT_STREAM_HZ: Mapping[str, float] = MappingProxyType(
     {
         "HEARTBEAT": 1.0,
@@ -34,12 +42,18 @@ DEFAULT_STREAM_HZ: Mapping[str, float] = MappingProxyType(
         "MISSION_CURRENT": 1.0,
         "POSITION_TARGET_LOCAL_NED": 10.0,
         "SERVO_OUTPUT_RAW": 10.0,
+        "EKF_STATUS_REPORT": 4.0,
+        "VIBRATION": 4.0,
+        "RC_CHANNELS": 4.0,
     }
 )
 
 
 def message_id(name: str) -> int | None:
-    """MAVLink message id for a pymavlink message name, or None if the dialect lacks it."""
+    """MAVLink message id for a pymavlink message name, or None if unknown."""
+    for msg_id, cls in EXTRA_MESSAGES.items():
+        if cls.msgname == name:
+            return msg_id
     value = getattr(mavlink2, f"MAVLINK_MSG_ID_{name}", None)
     if not isinstance(value, int) or value not in mavlink2.mavlink_map:
         return None
@@ -48,7 +62,7 @@ def message_id(name: str) -> int | None:
 
 def message_name(msg_id: int) -> str | None:
     """pymavlink message name for a MAVLink message id, or None if unknown."""
-    cls = mavlink2.mavlink_map.get(int(msg_id))
+    cls = mavlink2.mavlink_map.get(int(msg_id)) or EXTRA_MESSAGES.get(int(msg_id))
     return None if cls is None else cls.msgname
 
 

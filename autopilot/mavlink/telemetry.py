@@ -8,6 +8,18 @@ simulated time.  Global positions come from the local position and home
 are the front-right, front-left and tail motors (PWM 1000 + 1000 * speed / max speed),
 output 7 the tail servo (1500 +/- 500 over the servo's range).  The battery is a simple
 3S 5000 mAh model whose current follows thrust.
+
+Messages of ArduPilot's that scripts and ground stations wait for:
+- EKF_STATUS_REPORT: a healthy EKF, as ArduPilot's autotest waits for (flags 831: attitude,
+  horizontal and vertical velocity, horizontal position relative and absolute, vertical
+  position absolute, predicted horizontal position relative and absolute), so DroneKit's
+  ``is_armable`` / ``ekf_ok`` hold disarmed and armed; small test-ratio "variances".
+- RC_CHANNELS: ArduPilot SITL's idle RC input (``AP_RCProtocol_UDP``'s defaults: 8
+  channels, sticks centred, throttle low, channel 5 and 8 high, 6 and 7 low), unused
+  channels UINT16_MAX and rssi 255 (unknown), as the MAVLink spec says.
+- VIBRATION (m/s/s): a small sensor-noise floor, more with the motors running, growing
+  with thrust in flight; no clipping.
+- PROTOCOL_VERSION (on request): MAVLink 2.0, 1.0 to 2.0 supported, hashes unknown (0).
 """
 
 from __future__ import annotations
@@ -17,6 +29,7 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.mavlink.extra_messages import ProtocolVersionMessage
 from autopilot.mavlink.mission_bridge import MissionBridge
 from autopilot.mission.geo import deg_to_e7, local_to_global
 from autopilot.mission.model import Home
@@ -57,6 +70,29 @@ CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
 UINT16_MAX = 65535
 INT16_MAX = 32767
+
+EKF_HEALTHY_FLAGS = (mavlink2.EKF_ATTITUDE | mavlink2.EKF_VELOCITY_HORIZ
+                     | mavlink2.EKF_VELOCITY_VERT | mavlink2.EKF_POS_HORIZ_REL
+                     | mavlink2.EKF_POS_HORIZ_ABS | mavlink2.EKF_POS_VERT_ABS
+                     | mavlink2.EKF_PRED_POS_HORIZ_REL | mavlink2.EKF_PRED_POS_HORIZ_ABS)
+"""EKF_STATUS_REPORT.flags of a healthy EKF with GPS (831, ArduPilot autotest's wait)."""
+EKF_VARIANCES = (0.03, 0.02, 0.04, 0.02)
+"""Velocity, horizontal and vertical position and compass "variances" (ArduPilot sends
+innovation test ratios: below 0.5 is good, FS_EKF_THRESH 0.8 the failsafe)."""
+
+RC_IDLE_PWM = (1500, 1500, 1000, 1500, 1800, 1000, 1000, 1800)
+"""ArduPilot SITL's RC input with no transmitter (us): roll, pitch, throttle, yaw, 5-8."""
+RC_CHANNELS_MAX = 18
+RSSI_UNKNOWN = 255
+
+VIBE_FLOOR_M_S2 = (0.02, 0.02, 0.03)
+"""VIBRATION x, y, z on the ground, motors stopped (sensor noise), m/s/s."""
+VIBE_IDLE_M_S2 = (0.3, 0.3, 0.5)
+"""Added with the motors at their armed idle, m/s/s."""
+VIBE_HOVER_M_S2 = (1.5, 1.5, 2.5)
+"""Added in flight at hover thrust (scales with thrust / hover thrust, up to 2x), m/s/s."""
+
+MAVLINK_VERSION, MAVLINK_MIN_VERSION, MAVLINK_MAX_VERSION = 200, 100, 200
 
 BATTERY_CAPACITY_MAH = 5000.0
 BATTERY_CELLS = 3
@@ -136,7 +172,10 @@ class Telemetry:
             "HOME_POSITION": self.home_position, "MISSION_CURRENT": self.mission_current,
             "POSITION_TARGET_LOCAL_NED": self.position_target_local_ned,
             "SERVO_OUTPUT_RAW": self.servo_output_raw,
+            "EKF_STATUS_REPORT": self.ekf_status_report, "VIBRATION": self.vibration,
+            "RC_CHANNELS": self.rc_channels,
             "AUTOPILOT_VERSION": self.autopilot_version,
+            "PROTOCOL_VERSION": self.protocol_version,
         }
 
     @property
@@ -296,6 +335,32 @@ class Telemetry:
             motors = [1100, 1100, 1100]  # spin-when-armed idle
         return self.mav.servo_output_raw_encode(
             self.time_usec & 0xFFFFFFFF, 0, motors[0], motors[1], 0, motors[2], 0, 0, servo, 0)
+
+    def ekf_status_report(self) -> Message:
+        vel, pos_h, pos_v, compass = EKF_VARIANCES
+        return self.mav.ekf_status_report_encode(EKF_HEALTHY_FLAGS, vel, pos_h, pos_v, compass,
+                                                 0.0, 0.0)
+
+    def rc_channels(self) -> Message:
+        unused = [UINT16_MAX] * (RC_CHANNELS_MAX - len(RC_IDLE_PWM))
+        return self.mav.rc_channels_encode(self.time_boot_ms, len(RC_IDLE_PWM), *RC_IDLE_PWM,
+                                           *unused, RSSI_UNKNOWN)
+
+    def vibration_levels(self) -> tuple[float, float, float]:
+        """VIBRATION x, y, z (m/s/s): the floor, plus idle or thrust-scaled flight levels."""
+        v = self.vehicle
+        levels, scale = VIBE_IDLE_M_S2, (1.0 if v.armed else 0.0)
+        if v.flying:
+            u1 = max(float(v.flight.last_u[0]), 0.0)
+            levels, scale = VIBE_HOVER_M_S2, min(u1 / v.flight.hover_thrust_n, 2.0)
+        x, y, z = (f + scale * e for f, e in zip(VIBE_FLOOR_M_S2, levels, strict=True))
+        return x, y, z
+
+    def vibration(self) -> Message:
+        return self.mav.vibration_encode(self.time_usec, *self.vibration_levels(), 0, 0, 0)
+
+    def protocol_version(self) -> Message:
+        return ProtocolVersionMessage(MAVLINK_VERSION, MAVLINK_MIN_VERSION, MAVLINK_MAX_VERSION)
 
     def autopilot_version(self) -> Message:
         uid = 0x7A1C0000 + self.sysid

@@ -1,5 +1,12 @@
 """The main screen: link, vehicle and telemetry panels, the live plot, the mission panel,
-the log and the command buttons. Key bindings run the same actions as the buttons."""
+the log and the keys (Textual's Footer: each binding once, with its description; a click
+on one presses it).
+
+Start (``s``) on a disarmed vehicle asks first, as QGroundControl's slide-to-start does:
+"Arm and start the mission? y/n"; yes arms and starts it (``arm_and_start_mission``), no
+sends nothing. Without a vehicle or a mission it says why and asks nothing. On an armed
+vehicle it sends MISSION_START at once.
+"""
 
 from __future__ import annotations
 
@@ -12,8 +19,9 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer, Header
 
+from gcs.link_commands import mission_start_problem
 from gcs.mission_plan import planned_path
-from gcs.widgets.control_bar import ControlBar
+from gcs.screens.confirm import ConfirmScreen
 from gcs.widgets.log_panel import LogPanel
 from gcs.widgets.mission_panel import MissionPanel
 from gcs.widgets.status_panels import LinkPanel, TelemetryPanel, VehiclePanel
@@ -61,7 +69,6 @@ class FlightScreen(Screen):
             yield self.plot
             yield self.mission_panel
         yield self.log_panel
-        yield ControlBar(id="controls")
         yield Footer()
 
     # ---- helpers -------------------------------------------------------------------
@@ -89,8 +96,43 @@ class FlightScreen(Screen):
         self._send(f"takeoff to {self.takeoff_alt_m:g} m", self.link.takeoff, self.takeoff_alt_m)
 
     def action_start(self) -> None:
+        """Armed: MISSION_START. Disarmed: ask, then arm and start (see module doc)."""
+        if self.link.snapshot().armed:
+            self._start_armed()
+            return
+        why = self._start_problem()
+        if why:
+            self.note(f"start mission: {why}", "error")
+            return
+        plan = self.mission_panel.plan
+        what = (f"{plan.mission.name} ({len(plan.mission.items)} items)" if plan is not None
+                else "the vehicle's mission")
+        detail = (f"{what}. The vehicle switches to GUIDED, arms, and takes off into the "
+                  "mission (MISSION_START) at once.")
+        self.app.push_screen(ConfirmScreen("Arm and start the mission? y/n", detail,
+                                           id="confirm-start"), self._start_answered)
+
+    def _start_problem(self) -> str:
+        return mission_start_problem(self.link.snapshot(), self.mission_panel.plan)
+
+    def _start_armed(self) -> None:
         self.plot.clear_track()
         self._send("start mission", self.link.start_mission)
+
+    def _start_answered(self, yes: bool | None) -> None:
+        """The answer to "Arm and start the mission?" (the vehicle may have changed)."""
+        if not yes:
+            self.note("start mission: cancelled (nothing sent)")
+            return
+        if self.link.snapshot().armed:
+            self._start_armed()
+            return
+        why = self._start_problem()
+        if why:
+            self.note(f"start mission: {why}", "error")
+            return
+        self.plot.clear_track()
+        self._send("arm and start mission", self.link.arm_and_start_mission)
 
     def action_hold(self) -> None:
         self._send("hold (LOITER)", self.link.hold)

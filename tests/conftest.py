@@ -1,0 +1,37 @@
+"""Suite-wide setup: compile the closed-loop kernels in the background.
+
+On an empty numba cache the twelve closed-loop entries take 10-20 s each to compile,
+about three minutes of a fresh test run, one after the other in whichever test needs
+each first.  A background ``python -m autopilot.flight.warmup --reverse`` compiles them
+from the last combination while the tests work from the first, so most are loaded
+from the cache when a test reaches them; on a warm cache it finishes in a second or
+two.  It is stopped when the session ends.  ``TRICOPTER_NO_WARMUP=1`` turns it off.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+_WARMUP: list[subprocess.Popen] = []
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    if os.environ.get("TRICOPTER_NO_WARMUP") == "1":
+        return
+    _WARMUP.append(subprocess.Popen(
+        [sys.executable, "-m", "autopilot.flight.warmup", "--reverse"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    for proc in _WARMUP:
+        if proc.poll() is None:
+            proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
