@@ -56,13 +56,14 @@ def vehicle_holds_mission(snap: Snapshot) -> bool | None:
 
 def mission_start_problem(snap: Snapshot, plan: UploadPlan | None) -> str:
     """Why a disarmed vehicle cannot be armed and started on its mission now ('' if it
-    can). The vehicle's word on its mission wins; without it, ``plan`` (the mission the
-    GCS uploaded or downloaded) must be known."""
+    can). A mission this GCS uploaded or downloaded (``plan``) counts: its transfer's
+    acknowledgement is newer than a MISSION_CURRENT that may still say "no mission" just
+    after an upload (MISSION_START would be refused, and said so, if the vehicle had
+    really lost it). Without one, the vehicle's MISSION_CURRENT must say it holds one."""
     if not snap.connected:
         why = "link lost" if snap.ever_connected else "no heartbeat yet"
         return f"not connected to a vehicle ({why})"
-    holds = vehicle_holds_mission(snap)
-    if holds is False or (holds is None and plan is None):
+    if plan is None and not vehicle_holds_mission(snap):
         return "no mission on the vehicle (select a mission file and upload it with u)"
     return ""
 

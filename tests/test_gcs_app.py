@@ -805,7 +805,9 @@ def test_snapshot_start_confirmation(snap_compare):
         f = app.flight
         await wait_until(pilot, lambda: f.mission_panel.plan is plan
                          and f.vehicle_panel.snapshot is link.snapshot()
-                         and not f.vehicle_panel.throttle.dirty, "the plan and the snapshot")
+                         and not f.vehicle_panel.throttle.dirty
+                         and f.plot.plan and not f.plot._dirty,
+                         "the plan (on the panel and the plot) and the snapshot")
         await press(app, pilot, "s")
         await wait_until(pilot, lambda: confirm_shown(app)
                          and len(app.screen.query(FooterKey)) == 3, "the question")
