@@ -91,6 +91,13 @@ def confirm_shown(app: GcsApp) -> bool:
         app.screen.query("#confirm-question"))
 
 
+async def ask_to_start(app: GcsApp, pilot) -> None:
+    """Press Start and wait for the confirmation (the log shown if it never comes)."""
+    await press(app, pilot, "s")
+    await wait_until(pilot, lambda: confirm_shown(app), "the confirmation",
+                     detail=lambda: app.flight.log_panel.texts)
+
+
 @pytest.fixture
 def link() -> FakeLink:
     return FakeLink()
@@ -256,9 +263,7 @@ async def test_start_on_a_disarmed_vehicle_asks_then_arms_and_flies(live):
         f = app.flight
         await connect_and_upload(app, pilot, vehicle)
         before = len(vehicle.commands)
-        await press(app, pilot, "s")
-        await wait_until(pilot, lambda: confirm_shown(app),
-                         "the confirmation", detail=lambda: f.log_panel.texts)
+        await ask_to_start(app, pilot)
         question = text_of(app.screen.query_one("#confirm-question", Label))
         assert question == "Arm and start the mission? y/n"
         assert "square (6 items)" in text_of(app.screen.query_one("#confirm-detail", Label))
@@ -304,9 +309,7 @@ async def test_start_cancelled_sends_nothing(live):
         await connect_and_upload(app, pilot, vehicle)
         before = len(vehicle.commands)
         for answer in ("n", "escape"):
-            await press(app, pilot, "s")
-            await wait_until(pilot, lambda: confirm_shown(app),
-                             "the confirmation")
+            await ask_to_start(app, pilot)
             cancelled = f.log_panel.texts.count("start mission: cancelled (nothing sent)")
             await press(app, pilot, answer)
             await wait_until(pilot, lambda c=cancelled: app.screen is f and f.log_panel.texts
@@ -360,9 +363,7 @@ async def test_start_when_arming_is_refused_shows_the_vehicles_reason(live):
         f = app.flight
         await connect_and_upload(app, pilot, vehicle)
         before = len(vehicle.commands)
-        await press(app, pilot, "s")
-        await wait_until(pilot, lambda: confirm_shown(app),
-                         "the confirmation")
+        await ask_to_start(app, pilot)
         await press(app, pilot, "y")
         why = ("start mission: not started: arm refused (DENIED): PreArm: vehicle is not "
                "level")

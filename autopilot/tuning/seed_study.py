@@ -28,7 +28,14 @@ import numpy as np
 from autopilot.control.gains import Gains
 from autopilot.tuning.acceptance import acceptance_failures
 from autopilot.tuning.executor import swarm_client
-from autopilot.tuning.tune import ProgressFn, TuneResult, TuneSettings, stage_gain_names, tune
+from autopilot.tuning.tune import (
+    ProgressFn,
+    TuneResult,
+    TuneSettings,
+    _num,
+    stage_gain_names,
+    tune,
+)
 from sim.params import SimParams
 
 if TYPE_CHECKING:
@@ -187,6 +194,3 @@ def _stats(values: list[float]) -> dict[str, float]:
     v = np.array(values, dtype=float)
     return {"min": _num(v.min()), "median": _num(np.median(v)), "max": _num(v.max())}
 
-
-def _num(v: float) -> float:
-    return float(f"{float(v):.6g}")

@@ -97,12 +97,7 @@ class FlightScreen(Screen):
 
     def action_start(self) -> None:
         """Armed: MISSION_START. Disarmed: ask, then arm and start (see module doc)."""
-        if self.link.snapshot().armed:
-            self._start_armed()
-            return
-        why = self._start_problem()
-        if why:
-            self.note(f"start mission: {why}", "error")
+        if self._started_or_refused():
             return
         plan = self.mission_panel.plan
         what = (f"{plan.mission.name} ({len(plan.mission.items)} items)" if plan is not None
@@ -112,8 +107,17 @@ class FlightScreen(Screen):
         self.app.push_screen(ConfirmScreen("Arm and start the mission? y/n", detail,
                                            id="confirm-start"), self._start_answered)
 
-    def _start_problem(self) -> str:
-        return mission_start_problem(self.link.snapshot(), self.mission_panel.plan)
+    def _started_or_refused(self) -> bool:
+        """True if Start needs no question: armed (MISSION_START sent now) or unable to
+        start (the reason logged)."""
+        if self.link.snapshot().armed:
+            self._start_armed()
+            return True
+        why = mission_start_problem(self.link.snapshot(), self.mission_panel.plan)
+        if why:
+            self.note(f"start mission: {why}", "error")
+            return True
+        return False
 
     def _start_armed(self) -> None:
         self.plot.clear_track()
@@ -124,12 +128,7 @@ class FlightScreen(Screen):
         if not yes:
             self.note("start mission: cancelled (nothing sent)")
             return
-        if self.link.snapshot().armed:
-            self._start_armed()
-            return
-        why = self._start_problem()
-        if why:
-            self.note(f"start mission: {why}", "error")
+        if self._started_or_refused():
             return
         self.plot.clear_track()
         self._send("arm and start mission", self.link.arm_and_start_mission)
