@@ -14,7 +14,8 @@ kernels then differed from the same campaign flown where they were compiled
 (``tests/test_kernel_entries.py``).  They were worth about 20 % of the tuner's speed.
 
 The compiled kernels are cached on disk, in a folder named after a hash of every kernel
-source file (``sim/``, ``autopilot/control/``, ``autopilot/flight/``): numba checks
+source file (``sim/``, ``autopilot/control/``, ``autopilot/flight/closed_loop.py``; the
+rest of ``autopilot/flight/`` is plain Python that no kernel calls): numba checks
 only a cached function's own file, so a kernel that inlines or calls code from another
 file would otherwise keep stale code after that file changed. The folder is under
 ``$NUMBA_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/tricopter-autopilot`` (default
@@ -35,14 +36,15 @@ from numba import njit
 
 FASTMATH_FLAGS = frozenset({"nsz", "arcp"})
 _ROOT = Path(__file__).resolve().parent.parent
-KERNEL_SOURCES = ("sim", "autopilot/control", "autopilot/flight")
+KERNEL_SOURCES = ("sim", "autopilot/control", "autopilot/flight/closed_loop.py")
 
 
 def kernel_source_hash() -> str:
     """SHA-256 (first 16 hex digits) of every kernel source file, names and bytes."""
     h = hashlib.sha256()
-    for folder in KERNEL_SOURCES:
-        for path in sorted((_ROOT / folder).rglob("*.py")):
+    for source in KERNEL_SOURCES:
+        root = _ROOT / source
+        for path in sorted(root.rglob("*.py")) if root.is_dir() else [root]:
             h.update(str(path.relative_to(_ROOT)).encode() + b"\0" + path.read_bytes())
     return h.hexdigest()[:16]
 

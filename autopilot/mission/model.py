@@ -8,6 +8,10 @@ mission files; the reference generator converts to radians.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # fence.py needs Home from here
+    from autopilot.mission.fence import Geofence, RallyPoint
 
 
 @dataclass(frozen=True)
@@ -94,7 +98,8 @@ MissionItem = Takeoff | Waypoint | Lissajous | Land | ReturnToLaunch | Delay | C
 
 @dataclass(frozen=True)
 class Mission:
-    """A whole mission: settings plus its ordered items."""
+    """A whole mission: settings plus its ordered items, and the fence and rally points
+    that travel with it (uploaded as mission_type 1 and 2)."""
 
     name: str
     items: tuple[MissionItem, ...]
@@ -102,4 +107,6 @@ class Mission:
     speed_m_s: float = 1.0
     acceptance_radius_m: float = 0.2
     home: Home | None = None
+    fence: Geofence | None = None
+    rally: tuple[RallyPoint, ...] = ()
     source: str = field(default="", compare=False)
