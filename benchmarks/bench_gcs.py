@@ -14,6 +14,14 @@ and reads everything the app draws), then measures:
   alone (no UI) in this process, for comparison.
 
     .venv/bin/python benchmarks/bench_gcs.py [--speedup 20] [--flight-s 10]
+
+``--vehicles N`` (e.g. 20): N vehicles stream to the GCS's one port instead (sysids 1..N,
+homes 10 m apart, at ``--speedup``, default 1 in this mode): `autopilot --count N` when
+the vehicle has that option, else N `autopilot --sysid i` processes. It measures the
+same on the ground and with every vehicle in the air (``T``: take off all): redraw rate
+(target >= 5 Hz), ``v`` (next vehicle) until the log says the new active vehicle and
+``h`` until its log line (target < 200 ms), and the GCS's CPU (target < 0.5 core); and
+the FleetLink alone, without UI. In the air: ``A`` (arm all), then ``T`` (take off all).
 """
 
 from __future__ import annotations
@@ -185,12 +193,143 @@ def key_latencies(term: Terminal, n: int) -> list[float]:
     return out
 
 
+def has_count_option() -> bool:
+    """True if `autopilot` takes --count N (many vehicles in one process)."""
+    out = subprocess.run([sys.executable, "-m", "autopilot.cli", "--help"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=60).stdout
+    return "--count" in out
+
+
+def start_vehicles(n: int, port: int, speedup: float) -> list[subprocess.Popen]:
+    """N vehicles sending to udpout:127.0.0.1:PORT: one `--count N` process, or N."""
+    common = [sys.executable, "-m", "autopilot.cli", "--speedup", f"{speedup:g}",
+              "--out", f"udpout:127.0.0.1:{port}"]
+    quiet = dict(cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    if has_count_option():
+        print(f"vehicles: one `autopilot --count {n}` process")
+        return [subprocess.Popen([*common, "--count", str(n)], **quiet)]
+    print(f"vehicles: {n} `autopilot --sysid i` processes (no --count option yet)")
+    lat, lon, alt = 47.397742, 8.545594, 488.0
+    step = 10.0 / (111_320.0 * 0.6768)  # 10 m of longitude at this latitude
+    return [subprocess.Popen([*common, "--sysid", str(i),
+                              "--home", f"{lat},{lon + (i - 1) * step:.7f},{alt}"], **quiet)
+            for i in range(1, n + 1)]
+
+
+def fleet_only_cpu(port: int, n: int, seconds: float) -> tuple[float, int, float]:
+    """(CPU cores, vehicles heard, msg/s of all) of a FleetLink thread with no UI."""
+    sys.path.insert(0, str(ROOT))
+    from gcs.fleet import FleetLink
+
+    link = FleetLink(f"udpin:127.0.0.1:{port}")
+    link.start()
+    link.wait_until(lambda: len(link.vehicles) >= n, 120.0)
+    time.sleep(2.0)
+    c0, t0 = time.process_time(), time.monotonic()
+    time.sleep(seconds)
+    cores = (time.process_time() - c0) / (time.monotonic() - t0)
+    snaps = link.snapshots()
+    rate = sum(s.msg_rate_hz for s in snaps.values())
+    link.stop()
+    return cores, len(snaps), rate
+
+
+def text_latencies(term: Terminal, key: bytes, needles: list[str], n: int) -> list[float]:
+    """Milliseconds from ``key`` to the next of ``needles`` (cycled) on the terminal."""
+    out = []
+    for i in range(n):
+        since = term.mark()
+        t0 = term.key(key)
+        t1 = term.wait_text(needles[i % len(needles)], since, 3.0)
+        if t1 is not None:
+            out.append(1000.0 * (t1 - t0))
+        time.sleep(0.3)
+    return out
+
+
+def report(label: str, values: list[float]) -> None:
+    if not values:
+        print(f"keypress to screen, {label}: no sample (screen never changed)")
+        return
+    values.sort()
+    p95 = values[min(len(values) - 1, int(0.95 * len(values)))]
+    print(f"keypress to screen, {label}: median {statistics.median(values):.0f} ms, "
+          f"p95 {p95:.0f} ms, max {values[-1]:.0f} ms (n={len(values)})")
+
+
+def main_fleet(args: argparse.Namespace) -> int:
+    """The ``--vehicles N`` figures (module doc)."""
+    n = args.vehicles
+    speedup = args.speedup if args.speedup_given else 1.0
+    port = free_port()
+    tmp = Path(tempfile.mkdtemp(prefix="bench_gcs_"))
+    vehicles = start_vehicles(n, port, speedup)
+    term = None
+    try:
+        cores, heard, rate = fleet_only_cpu(port, n, 5.0)
+        print(f"{heard} vehicles at --speedup {speedup:g}: {rate:.0f} msg/s to the GCS")
+        print(f"FleetLink alone (no UI): {cores:.3f} core")
+        env = dict(os.environ, TERM="xterm-256color", COLUMNS=str(COLS), LINES=str(ROWS))
+        term = Terminal([sys.executable, "-m", "gcs.cli", "--connect",
+                         f"udpin:127.0.0.1:{port}", "--missions", str(ROOT / "missions"),
+                         "--log-dir", str(tmp)], env)
+        if term.wait_text("CONNECTED", 0, 30.0) is None:
+            print("the GCS did not connect", file=sys.stderr)
+            return 1
+        if term.wait_text(f"{n - 8} more", 0, 30.0) is None and n > 8:
+            print("the vehicle list did not fill", file=sys.stderr)
+        time.sleep(2.0)
+        fps, cpu = measure_window(term, 5.0)
+        print(f"on the ground: UI {fps:.1f} frames/s, GCS CPU {cpu:.3f} core")
+        lat_v = text_latencies(term, b"v", ["active vehicle: "], args.keys)
+        lat_h = text_latencies(term, b"h", ["> hold (LOITER)"], args.keys)
+        since = term.mark()
+        term.key(b"A")  # arm all, then take off all (GUIDED, NAV_TAKEOFF to 3 m)
+        term.wait_text("] arm: accepted", since, 10.0)  # the note scrolls out at once
+        time.sleep(1.0)
+        since = term.mark()
+        term.key(b"T")
+        if term.wait_text("] takeoff: accepted", since, 10.0) is None:
+            with term._lock:
+                tail = bytes(term._text[-600:]).decode(errors="replace")
+            print(f"take off all was not sent; the screen ends with: {tail!r}",
+                  file=sys.stderr)
+        if term.wait_text("in air", since, 30.0) is None:
+            print("the active vehicle did not report IN_AIR", file=sys.stderr)
+        time.sleep(3.0)
+        fps_f, cpu_f = measure_window(term, args.flight_s)
+        print(f"in the air (all {n} after T): UI {fps_f:.1f} frames/s, GCS CPU {cpu_f:.3f} core")
+        lat_vf = text_latencies(term, b"v", ["active vehicle: "], args.keys)
+        term.key(b"L")
+        report("'v' (next vehicle) to its log line, on the ground", lat_v)
+        report("'h' to its log line, on the ground", lat_h)
+        report("'v' (next vehicle) to its log line, in the air", lat_vf)
+        print(f"targets: UI >= 5 frames/s, keypress < 200 ms, GCS CPU < 0.5 core "
+              f"({os.cpu_count()} cores here)")
+        return 0
+    finally:
+        if term is not None:
+            term.close()
+        for v in vehicles:
+            v.terminate()
+        for v in vehicles:
+            v.wait(timeout=10)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--speedup", type=float, default=20.0)
+    ap.add_argument("--speedup", type=float, default=None,
+                    help="vehicle --speedup (default 20; 1 with --vehicles)")
     ap.add_argument("--flight-s", type=float, default=10.0, help="in-flight window (wall s)")
     ap.add_argument("--keys", type=int, default=10, help="keypress samples per phase")
+    ap.add_argument("--vehicles", type=int, default=0, metavar="N",
+                    help="N vehicles on the GCS's port (see the module doc)")
     args = ap.parse_args()
+    args.speedup_given = args.speedup is not None
+    if args.speedup is None:
+        args.speedup = 20.0
+    if args.vehicles > 0:
+        return main_fleet(args)
     port = free_port()
     tmp = Path(tempfile.mkdtemp(prefix="bench_gcs_"))
     vehicle = subprocess.Popen(

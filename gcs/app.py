@@ -6,7 +6,9 @@ on the link's thread, and turns each into a message posted to the widget that ow
 snapshots become replaceable ``Update`` messages (a 50 Hz stream never backs up the UI;
 the widgets paint at most about 12 times a second, together on the app's repaint tick),
 log lines, transfer progress and plan changes go to the log and mission panel, and
-parameter values to the parameters screen.
+parameter values to the parameters screen. With several vehicles (a
+``gcs.fleet.FleetLink``), its replaceable ``FleetEvent`` feeds the vehicle list and the
+plot's other vehicles; everything else is the active vehicle's.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from textual.binding import Binding
 from textual.types import NoActiveAppError
 
 from gcs.events import (
+    FleetEvent,
     LinkEvent,
     LogEvent,
     ParamEvent,
@@ -26,9 +29,9 @@ from gcs.events import (
     SnapshotEvent,
     TransferEvent,
 )
-from gcs.mission_plan import planned_path
 from gcs.screens.flight import FlightScreen
 from gcs.screens.params import ParamsScreen
+from gcs.widgets.fleet_panel import FleetPanel
 from gcs.widgets.log_panel import LogPanel
 from gcs.widgets.mission_panel import MissionPanel
 from gcs.widgets.status_panels import SnapshotPanel
@@ -66,9 +69,10 @@ class GcsApp(App):
         if not self.screen_stack or self.screen is not f:  # shutting down, or another screen
             return
         with self.batch_update():
-            for widget in (f.link_panel, f.vehicle_panel, f.telemetry_panel, f.plot,
-                           f.mission_panel):
+            for widget in (f.link_panel, f.vehicle_panel, f.telemetry_panel, f.fleet_panel,
+                           f.plot, f.mission_panel):
                 widget.repaint()
+
 
     def on_unmount(self) -> None:
         if self._unsubscribe is not None:
@@ -98,6 +102,9 @@ class GcsApp(App):
         elif isinstance(event, PlanEvent):
             f.mission_panel.post_message(MissionPanel.PlanChanged(event.plan))
             if event.mission is not None:
-                f.plot.post_message(TrackPlot.SetPlan(planned_path(event.mission)))
+                f.plot.post_message(TrackPlot.SetPlan.of(event.mission))
+        elif isinstance(event, FleetEvent):
+            f.fleet_panel.post_message(FleetPanel.Update(event))
+            f.plot.post_message(TrackPlot.Fleet(event))
         elif isinstance(event, ParamEvent):
             self.params_screen.post_message(ParamsScreen.ParamUpdate(event))

@@ -1,14 +1,17 @@
 """`gcs` entry point: the terminal ground station, or a headless subcommand.
 
     gcs [--connect URL] [--missions DIR] [--tlog FILE]   the Textual app
-    gcs upload FILE                                      upload a mission file
-    gcs download [--out FILE]                            download the vehicle's mission
+    gcs upload FILE [--sysid N]                          upload a mission file
+    gcs download [--out FILE] [--sysid N]                download the vehicle's mission
     gcs fly FILE [--controller N|LABEL] [--json] ...     fly a mission, print metrics
+    gcs fly FLEET.yaml [--json]                          fly a fleet file (many vehicles)
+    gcs vehicles [--json] [--listen-s S]                 list the vehicles on the port
     gcs plot FILE.tlog -o FILE.png                       plot a recorded flight
 
 Mission files may be YAML, QGroundControl .plan or QGC WPL 110. ``--signing-key-file
-FILE`` (app and every link subcommand) signs the link with the vehicle's key. Errors print
-one line and exit non-zero.
+FILE`` (app and every link subcommand) signs the link with the vehicle's key. ``--sysid
+N`` chooses the vehicle when several send to the port (default: the first heard). Errors
+print one line and exit non-zero.
 """
 
 from __future__ import annotations
@@ -18,9 +21,10 @@ import sys
 from pathlib import Path
 
 from gcs.headless import CliError, cmd_download, cmd_fly, cmd_plot, cmd_upload, signing_key
+from gcs.headless_fleet import LISTEN_S, cmd_vehicles
 from gcs.link import DEFAULT_URL
 
-SUBCOMMANDS = ("upload", "download", "fly", "plot")
+SUBCOMMANDS = ("upload", "download", "fly", "vehicles", "plot")
 
 
 def _connect_option(p: argparse.ArgumentParser, headless: bool = True) -> None:
@@ -35,6 +39,18 @@ def _connect_option(p: argparse.ArgumentParser, headless: bool = True) -> None:
     p.add_argument("--tlog", metavar="FILE", default=None,
                    help="telemetry log to write (default: logs/gcs-DATE-TIME.tlog for fly and "
                         "the app, none for upload/download)")
+
+
+def _sysid(text: str) -> int:
+    """A --sysid value: a whole number 1..255."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number 1..255, got {text!r}") \
+            from None
+    if not 1 <= value <= 255:
+        raise argparse.ArgumentTypeError(f"must be a whole number 1..255, got {value}")
+    return value
 
 
 def app_parser() -> argparse.ArgumentParser:
@@ -58,6 +74,16 @@ def sub_parser(name: str) -> argparse.ArgumentParser:
         p.add_argument("-o", "--output", metavar="FILE.png", required=True)
         return p
     _connect_option(p)
+    if name == "vehicles":
+        p.description = ("List the vehicles heard on the port: sysid, mode, armed, "
+                         "position.")
+        p.add_argument("--listen-s", type=float, default=LISTEN_S, metavar="S",
+                       help=f"how long to listen (default {LISTEN_S:g} s)")
+        p.add_argument("--json", action="store_true", help="print one JSON object")
+        return p
+    p.add_argument("--sysid", type=_sysid, default=None, metavar="N",
+                   help="the vehicle to use when several send to the port (default: the "
+                        "first heard)")
     if name == "upload":
         p.description = "Upload a mission file (YAML, .plan, QGC WPL 110) to the vehicle."
         p.add_argument("file")
@@ -66,7 +92,8 @@ def sub_parser(name: str) -> argparse.ArgumentParser:
         p.add_argument("--out", metavar="FILE", help=".yaml, .plan or .waypoints")
     else:
         p.description = ("Upload a mission, set the controller, arm, start, wait until "
-                         "landed and disarmed, print tracking metrics.")
+                         "landed and disarmed, print tracking metrics. A fleet file "
+                         "(a top-level 'vehicles:' list) flies every vehicle it names.")
         p.add_argument("file")
         p.add_argument("--controller", default="0", metavar="N|LABEL",
                        help="CTRL_TYPE number, or a controller label the vehicle announces "
@@ -80,7 +107,7 @@ def sub_parser(name: str) -> argparse.ArgumentParser:
 def run_app(args: argparse.Namespace) -> int:
     """Open the link (recording a .tlog) and run the Textual app in the foreground."""
     from gcs.app import GcsApp
-    from gcs.link import VehicleLink
+    from gcs.fleet import FleetLink
     from gcs.tlog import default_tlog_path
 
     missions = Path(args.missions)
@@ -89,7 +116,7 @@ def run_app(args: argparse.Namespace) -> int:
     key = signing_key(args)
     tlog = Path(args.tlog) if args.tlog else default_tlog_path(args.log_dir)
     try:
-        link = VehicleLink(args.connect, tlog_path=tlog, signing_key=key)
+        link = FleetLink(args.connect, tlog_path=tlog, signing_key=key)
     except (OSError, ValueError) as exc:
         raise CliError(f"cannot open {args.connect}: {exc}") from None
     link.start()
@@ -109,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
             name = args_list[0]
             args = sub_parser(name).parse_args(args_list[1:])
             handler = {"upload": cmd_upload, "download": cmd_download, "fly": cmd_fly,
-                       "plot": cmd_plot}[name]
+                       "vehicles": cmd_vehicles, "plot": cmd_plot}[name]
             return handler(args)
         return run_app(app_parser().parse_args(args_list))
     except CliError as exc:

@@ -58,7 +58,16 @@ class PlanEvent:
     mission: Mission | None
 
 
-LinkEvent = SnapshotEvent | LogEvent | TransferEvent | ParamEvent | PlanEvent
+@dataclass(frozen=True)
+class FleetEvent:
+    """Every vehicle's latest Snapshot (ascending sysid) and the active vehicle's sysid
+    (None before one is heard); sent by ``gcs.fleet.FleetLink`` a few times a second."""
+
+    snapshots: tuple[Snapshot, ...]
+    active: int | None
+
+
+LinkEvent = SnapshotEvent | LogEvent | TransferEvent | ParamEvent | PlanEvent | FleetEvent
 
 
 @dataclass

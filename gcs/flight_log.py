@@ -79,9 +79,10 @@ def _interp(t: np.ndarray, ts: list[float], values: list[tuple[float, ...]],
     return np.column_stack([np.interp(t, tt, vv[:, k]) for k in range(width)])
 
 
-def track_from_messages(messages: Iterable[Message]) -> FlightTrack:
+def track_from_messages(messages: Iterable[Message], sysid: int | None = None) -> FlightTrack:
     """Rebuild the track from the vehicle's messages (the first non-GCS heartbeat's
-    source; others ignored). A vehicle restart (time going backwards) starts over."""
+    source, of system ``sysid`` if given; others ignored). A vehicle restart (time going
+    backwards) starts over."""
     source: tuple[int, int] | None = None
     armed = False
     pos_t: list[float] = []
@@ -94,7 +95,8 @@ def track_from_messages(messages: Iterable[Message]) -> FlightTrack:
     for msg in messages:
         kind = msg.get_type()
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        if source is None and kind == "HEARTBEAT" and msg.type != mavlink2.MAV_TYPE_GCS:
+        if source is None and kind == "HEARTBEAT" and msg.type != mavlink2.MAV_TYPE_GCS \
+                and (sysid is None or src[0] == sysid):
             source = src
         if src != source:
             continue
@@ -125,9 +127,9 @@ def track_from_messages(messages: Iterable[Message]) -> FlightTrack:
     return FlightTrack(t, p, r[:, 0:3], r[:, 3], e, np.asarray(arm, dtype=bool))
 
 
-def load_tlog_track(path: str | Path) -> FlightTrack:
-    """The track recorded in a .tlog file."""
-    return track_from_messages(msg for _wall, msg in read_tlog(path))
+def load_tlog_track(path: str | Path, sysid: int | None = None) -> FlightTrack:
+    """The track recorded in a .tlog file (of vehicle ``sysid``: the first one if None)."""
+    return track_from_messages((msg for _wall, msg in read_tlog(path)), sysid)
 
 
 def flight_metrics(track: FlightTrack) -> dict[str, float]:

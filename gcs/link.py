@@ -14,6 +14,10 @@ station does (the vehicle counts its link timeouts in wall seconds), tracks the 
 (``gcs.vehicle_state``), streams guided legs (``gcs.guided``: the Lissajous items, see
 ``gcs.mission_plan``) and records every packet both ways in a ``.tlog``.
 
+Several vehicles on one port: ``gcs.fleet.FleetLink`` runs one VehicleLink per vehicle
+over a shared transport (each gets a routed view of it, and ``tlog_writer``, the fleet's
+one .tlog); a lone VehicleLink tracks the first vehicle it hears.
+
 Driving: ``step(now_s)`` does one round (receive, handle, timers) on the GCS's monotonic
 clock; ``start()`` runs it on a daemon thread, ``stop()`` ends it. Tests call ``step``
 with fake time and a fake transport (anything with ``receive()``, ``send(peer, msg)``,
@@ -92,6 +96,7 @@ class VehicleLink(LinkCommands, MissionTransfers):
         wall_clock: Callable[[], float] = time.time,
         idle_s: float = 0.002,
         signing_key: bytes | None = None,
+        tlog_writer: TlogWriter | None = None,
     ) -> None:
         self.url = url
         self.sysid, self.compid = sysid, compid
@@ -105,7 +110,8 @@ class VehicleLink(LinkCommands, MissionTransfers):
         self.unsigned_dropped = 0  # messages ignored for want of a signature (keyed link)
         self._transport = transport if transport is not None else UdpLinks(
             [url], sysid=sysid, compid=compid, signing_key=signing_key)
-        self._tlog = TlogWriter(tlog_path) if tlog_path is not None else None
+        self._tlog = tlog_writer if tlog_writer is not None else (
+            TlogWriter(tlog_path) if tlog_path is not None else None)
         self._mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.state = VehicleState(heartbeat_timeout_s=heartbeat_timeout_s)
         self.commands = Commands(sysid, compid, timeout_s=command_timeout_s)

@@ -6,6 +6,20 @@ clock, ``_send``, ``_target``, ``_log`` and ``_emit``); ``_transfer_replies`` an
 ``_transfer_timers`` are the link's round. The protocol itself is
 ``gcs.mission_transfer`` (I/O-free).
 
+A mission goes with its geofence and rally points, as QGroundControl sends them: one
+transfer per mission_type, mission (0), then fence (1), then rally (2), all behind one
+``PlanTransferHandle``. ``upload_mission`` sends the fence and the rally points to a
+vehicle whose AUTOPILOT_VERSION advertises MAV_PROTOCOL_CAPABILITY_MISSION_FENCE /
+_RALLY (asked for with MAV_CMD_REQUEST_MESSAGE when not yet heard), empty ones too, so
+that a plan without them clears the vehicle's old ones (as QGroundControl does). To a
+vehicle without the capability it uploads the mission alone, and says why, in the log
+(a warning) and in ``handle.notes``, when the plan had a fence or rally points.
+``download`` fetches all three from a vehicle that advertises them (the handle's
+``items``, ``fence_items``, ``rally_items``; its ``mission`` carries ``fence`` and
+``rally``). Fence and rally items are global (lat/lon, MAV_FRAME_GLOBAL_RELATIVE_ALT):
+in the link's default local frame they are placed around the vehicle's home
+(HOME_POSITION, asked for if unknown), as the mission is.
+
 A download is turned into a mission relative to the vehicle's home (HOME_POSITION). If
 the home is not known yet, the link asks for it (MAV_CMD_GET_HOME_POSITION) when the
 download starts and waits up to ``HOME_WAIT_S`` after the items are in; without it the
@@ -16,12 +30,26 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mission.codec import MissionCodecError, mav_items_to_mission
+from autopilot.mission.fence import (
+    FenceError,
+    Geofence,
+    RallyPoint,
+    check_fence,
+    check_rally,
+    fence_from_mav_items,
+    fence_to_mav_items,
+    rally_from_mav_items,
+    rally_to_mav_items,
+)
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
+from autopilot.mission.wire import FENCE, MISSION, RALLY
+from gcs.commands import CommandHandle
 from gcs.events import PlanEvent, TransferEvent, TransferHandle
 from gcs.guided import GuidedLegRunner
 from gcs.mission_plan import UploadPlan, build_plan
@@ -34,6 +62,55 @@ HOME_WAIT_S = 3.0
 """How long (GCS s) a finished download waits for the vehicle's HOME_POSITION."""
 NO_HOME = ("the vehicle's home position is unknown (no HOME_POSITION received, "
            "MAV_CMD_GET_HOME_POSITION unanswered): cannot place its mission")
+CAPABILITY = {FENCE: mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,
+              RALLY: mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY}
+"""The AUTOPILOT_VERSION capability bit a vehicle needs for each mission_type."""
+CAPABILITY_NAME = {FENCE: "MAV_PROTOCOL_CAPABILITY_MISSION_FENCE",
+                   RALLY: "MAV_PROTOCOL_CAPABILITY_MISSION_RALLY"}
+WHAT = {MISSION: "mission", FENCE: "fence", RALLY: "rally points"}
+
+
+@dataclass
+class PlanTransferHandle(TransferHandle):
+    """A transfer of a mission and (when there are and the vehicle takes them) its fence
+    and rally points. ``progress`` is the mission's; ``counts`` the items per type sent or
+    received ('mission', 'fence', 'rally'); ``notes`` what was left out and why."""
+
+    fence_items: list[MavItem] = field(default_factory=list)
+    rally_items: list[MavItem] = field(default_factory=list)
+    counts: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class _Stage:
+    """One mission_type's transfer of a job: a download, or an upload of ``fence``/``rally``
+    (encoded when it starts, around the home known then) or of ``items``."""
+
+    mission_type: int
+    download: bool
+    items: tuple[MavItem, ...] = ()
+    fence: Geofence | None = None
+    rally: tuple[RallyPoint, ...] = ()
+    origin: Home | None = None  # None: the vehicle's home
+
+    @property
+    def clears(self) -> bool:
+        """True for an upload with nothing in it (it clears what the vehicle holds)."""
+        return (not self.download and self.mission_type != MISSION
+                and (self.fence is None or self.fence.empty and self.fence.return_point is None)
+                and not self.rally)
+
+
+def has_fence(mission: Mission) -> bool:
+    """True when ``mission`` has a fence to upload (a polygon, circle or return point)."""
+    f = mission.fence
+    return f is not None and (not f.empty or f.return_point is not None)
+
+
+def stage_label(kind: str, mission_type: int) -> str:
+    """'upload', 'fence upload', 'rally download': what TransferEvents call a stage."""
+    return kind if mission_type == MISSION else f"{WHAT[mission_type].split()[0]} {kind}"
 
 
 class MissionTransfers:
@@ -52,44 +129,65 @@ class MissionTransfers:
     _transfer_handle: TransferHandle | None
     _transfer_plan: UploadPlan | None
     _home_wait: tuple[TransferHandle, float] | None
-    # VehicleLink supplies _send(msg) -> bool, _target(), _log(level, text), _emit(event)
-    # and request_home() (gcs.link_commands).
+    # VehicleLink supplies _send(msg) -> bool, _target(), _log(level, text), _emit(event),
+    # _command(label, command, params) and request_home() (gcs.link_commands).
+    capabilities: int | None = None
+    """AUTOPILOT_VERSION.capabilities (MAV_PROTOCOL_CAPABILITY bits), None until heard."""
+    _stages: tuple[_Stage, ...] = ()  # the job's stages still to run
+    _caps_request: CommandHandle | None = None
+    _stage_wait_until: float | None = None  # a stage waiting for the home, until then (s)
 
     # ---- public --------------------------------------------------------------------
 
-    def upload(self, plan: UploadPlan) -> TransferHandle:
-        """Upload a plan's items; on success it becomes ``self.plan``."""
-        sysid, compid = self._target()
-        return self._begin_transfer("upload", lambda now: MissionUpload(
-            list(plan.items), sysid, compid, now, sysid=self.sysid, compid=self.compid), plan)
+    def upload(self, plan: UploadPlan) -> PlanTransferHandle:
+        """Upload a plan's items (the mission only); on success it becomes ``self.plan``."""
+        return self._begin_job("upload", [_Stage(MISSION, False, plan.items)], plan)
 
-    def upload_mission(self, mission: Mission) -> TransferHandle:
-        """Build the plan of ``mission`` (frame ``self.frame``) and upload it."""
-        return self.upload(build_plan(mission, self.frame))
+    def upload_mission(self, mission: Mission) -> PlanTransferHandle:
+        """Build the plan of ``mission`` (frame ``self.frame``) and upload it, then its
+        fence and rally points if it has them and the vehicle takes them (module doc).
+        ValueError (nothing sent) for a fence or rally point the vehicle would refuse."""
+        try:  # a fence the vehicle would refuse stops the upload before anything goes
+            if mission.fence is not None:
+                check_fence(mission.fence)
+            check_rally(mission.rally)
+        except FenceError as exc:
+            raise ValueError(f"{mission.name}: {exc}") from None
+        plan = build_plan(mission, self.frame)
+        origin = None if self.frame == "local" else (mission.home or Home())
+        # As QGroundControl: the fence and rally points always follow the mission, empty
+        # ones too, so that a plan without them clears what the vehicle held before.
+        stages = [_Stage(MISSION, False, plan.items),
+                  _Stage(FENCE, False, fence=mission.fence if has_fence(mission) else None,
+                         origin=origin),
+                  _Stage(RALLY, False, rally=tuple(mission.rally), origin=origin)]
+        return self._begin_job("upload", stages, plan)
 
-    def download(self) -> TransferHandle:
-        """Download the vehicle's mission; ``handle.items`` and ``handle.mission`` on success
-        (an error if the vehicle's home stays unknown, see module doc)."""
-        sysid, compid = self._target()
-        handle = self._begin_transfer("download", lambda now: MissionDownload(
-            sysid, compid, now, sysid=self.sysid, compid=self.compid))
+    def download(self) -> PlanTransferHandle:
+        """Download the vehicle's mission, fence and rally points; ``handle.items`` and
+        ``handle.mission`` on success (an error if the vehicle's home stays unknown, see
+        module doc)."""
+        stages = [_Stage(t, True) for t in (MISSION, FENCE, RALLY)]
+        handle = self._begin_job("download", stages)
         if not handle.done and self.state.home is None:
             self.request_home()
         return handle
 
-    def clear_mission(self) -> TransferHandle:
+    def clear_mission(self) -> PlanTransferHandle:
         """Clear the vehicle's mission (an upload of no items)."""
-        sysid, compid = self._target()
-        return self._begin_transfer("clear", lambda now: MissionUpload(
-            [], sysid, compid, now, sysid=self.sysid, compid=self.compid))
+        return self._begin_job("clear", [_Stage(MISSION, False)])
 
     # ---- the round -----------------------------------------------------------------
 
     def _transfer_replies(self, msg: Message, now: float) -> None:
+        if msg.get_type() == "AUTOPILOT_VERSION":
+            self.capabilities = int(msg.capabilities)
         if self._transfer is not None:
             for reply in self._transfer.handle(msg, now):
                 self._send(reply)
             self._transfer_progress(now)
+        elif self._stages:
+            self._advance(now)
         if self._home_wait is not None and self.state.home is not None:
             self._finish_download(self._home_wait[0])
 
@@ -98,16 +196,23 @@ class MissionTransfers:
             for m in self._transfer.poll(now):
                 self._send(m)
             self._transfer_progress(now)
+        elif self._stages:
+            self._advance(now)
         if self._home_wait is not None and now >= self._home_wait[1]:
             self._finish_download(self._home_wait[0])
 
     # ---- internals -----------------------------------------------------------------
 
-    def _begin_transfer(self, kind: str, make: Callable[[float], Transfer],
-                        plan: UploadPlan | None = None) -> TransferHandle:
+    def _busy(self) -> bool:
+        h = self._transfer_handle
+        return (self._transfer is not None or self._home_wait is not None
+                or bool(self._stages) or (h is not None and not h.done))
+
+    def _begin_job(self, kind: str, stages: list[_Stage],
+                   plan: UploadPlan | None = None) -> PlanTransferHandle:
         with self._lock:
-            handle = TransferHandle(kind)
-            if self._transfer is not None or self._home_wait is not None:
+            handle = PlanTransferHandle(kind)
+            if self._busy():
                 handle.finish("another mission transfer is in progress")
             elif self.state.sysid is None:
                 handle.finish("no vehicle connected")
@@ -116,39 +221,154 @@ class MissionTransfers:
                 self._emit(TransferEvent(kind, 0, 0, True, handle.error))
                 return handle
             now = self._clock()
-            self._transfer = make(now)
             self._transfer_handle, self._transfer_plan = handle, plan
-            for m in self._transfer.start(now):
-                self._send(m)
-            self._transfer_progress(now)
+            self._stages, self._stage_wait_until = tuple(stages), None
+            extra = [s for s in stages if s.mission_type != MISSION]
+            if extra and self.capabilities is None:
+                self._ask_capabilities()
+            if any(not s.download and s.origin is None for s in extra) \
+                    and self.state.home is None:
+                self.request_home()
+            self._advance(now)
             return handle
+
+    def _ask_capabilities(self) -> None:
+        """MAV_CMD_REQUEST_MESSAGE(AUTOPILOT_VERSION): the vehicle's capability bits."""
+        self._caps_request = self._command(
+            "request AUTOPILOT_VERSION", mavlink2.MAV_CMD_REQUEST_MESSAGE,
+            (float(mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION),))
+
+    def _advance(self, now: float) -> None:
+        """Start the job's next stage, skip the ones the vehicle cannot take, or wait (for
+        its AUTOPILOT_VERSION or its home); with none left, end the job."""
+        handle = self._transfer_handle
+        assert handle is not None
+        while self._stages:
+            stage = self._stages[0]
+            if stage.mission_type != MISSION:
+                skip = self._capability_problem(stage, handle.kind)
+                if skip is None:
+                    return  # waiting for AUTOPILOT_VERSION
+                if skip and stage.clears:  # nothing to send to a vehicle without them
+                    self._stages = self._stages[1:]
+                    continue
+                if skip:
+                    self._stages = self._stages[1:]
+                    handle.notes.append(skip)
+                    self._log("info" if stage.download else "warning",
+                              f"mission {handle.kind}: {skip}")
+                    continue
+            items = self._stage_items(stage, now)
+            if items is None:
+                return  # waiting for the vehicle's home
+            if isinstance(items, str):
+                self._stages = ()
+                self._finish_transfer(handle, items)
+                return
+            self._stages = self._stages[1:]
+            self._start_stage(stage, items, now)
+            return
+        if handle.kind == "download":
+            self._home_wait = (handle, now + HOME_WAIT_S)
+            if self.state.home is not None:
+                self._finish_download(handle)
+        else:
+            self._finish_transfer(handle, None)
+
+    def _capability_problem(self, stage: _Stage, kind: str) -> str | None:
+        """'' if the vehicle takes ``stage``'s type, why not if it does not, None while its
+        AUTOPILOT_VERSION may still come."""
+        caps = self.capabilities
+        what = WHAT[stage.mission_type]
+        if caps is None:
+            if self._caps_request is None:
+                self._ask_capabilities()
+            if self._caps_request is not None and not self._caps_request.done:
+                return None
+            return (f"the vehicle sent no AUTOPILOT_VERSION, so it may not support "
+                    f"{'fences' if stage.mission_type == FENCE else 'rally points'}: "
+                    f"{what} not {kind}ed")
+        if caps & CAPABILITY[stage.mission_type]:
+            return ""
+        done = "uploaded the mission only" if kind == "upload" else f"{what} not downloaded"
+        return (f"the vehicle does not support "
+                f"{'fences' if stage.mission_type == FENCE else 'rally points'} (no "
+                f"{CAPABILITY_NAME[stage.mission_type]} in its AUTOPILOT_VERSION): {done}")
+
+    def _stage_items(self, stage: _Stage, now: float) -> list[MavItem] | str | None:
+        """The items ``stage`` uploads ([] for a download); None while waiting for the
+        vehicle's home; an error string if it never came."""
+        if stage.download or stage.mission_type == MISSION or stage.clears:
+            return list(stage.items)
+        origin = stage.origin
+        if origin is None:
+            if self.state.home is None:
+                if self._stage_wait_until is None:
+                    self._stage_wait_until = now + HOME_WAIT_S
+                if now < self._stage_wait_until:
+                    return None
+                return (f"{WHAT[stage.mission_type]} upload: the vehicle's home position is "
+                        "unknown (no HOME_POSITION received, MAV_CMD_GET_HOME_POSITION "
+                        "unanswered): cannot place it")
+            origin = Home(*self.state.home)
+        self._stage_wait_until = None
+        try:
+            if stage.mission_type == FENCE:
+                return fence_to_mav_items(stage.fence or Geofence(), origin)
+            return rally_to_mav_items(stage.rally, origin)
+        except ValueError as exc:  # e.g. a point too far from home for a latitude
+            return f"{WHAT[stage.mission_type]} upload: cannot place it: {exc}"
+
+    def _start_stage(self, stage: _Stage, items: list[MavItem], now: float) -> None:
+        sysid, compid = self._target()
+        own = dict(sysid=self.sysid, compid=self.compid, mission_type=stage.mission_type)
+        if stage.download:
+            self._transfer = MissionDownload(sysid, compid, now, **own)
+        else:
+            self._transfer = MissionUpload(items, sysid, compid, now, **own)
+        for m in self._transfer.start(now):
+            self._send(m)
+        self._transfer_progress(now)
 
     def _transfer_progress(self, now: float) -> None:
         t, handle = self._transfer, self._transfer_handle
         if t is None or handle is None:
             return
-        handle.progress = t.progress
-        done, total = t.progress
+        if t.mission_type == MISSION:
+            handle.progress = t.progress
         if not t.done:
-            self._emit(TransferEvent(handle.kind, done, total))
+            self._emit(TransferEvent(stage_label(handle.kind, t.mission_type), *t.progress))
             return
         self._transfer = None
-        if t.error is None and isinstance(t, MissionDownload):
-            handle.items = t.items
-            self._home_wait = (handle, now + HOME_WAIT_S)
-            if self.state.home is not None:
-                self._finish_download(handle)
+        if t.error is not None:
+            self._stages = ()
+            error = t.error if t.mission_type == MISSION else (
+                f"{stage_label(handle.kind, t.mission_type)}: {t.error}"
+                + (" (the mission itself was uploaded)" if handle.kind == "upload" else ""))
+            self._finish_transfer(handle, error)
             return
-        if t.error is None:
+        self._stage_done(handle, t)
+        self._advance(now)
+
+    def _stage_done(self, handle: TransferHandle, t: Transfer) -> None:
+        """Keep what one stage brought; an uploaded mission is the vehicle's at once."""
+        name = WHAT[t.mission_type].split()[0]
+        if isinstance(handle, PlanTransferHandle):
+            handle.counts[name] = t.progress[1]
+        if isinstance(t, MissionDownload):
+            if t.mission_type == MISSION:
+                handle.items = t.items
+            elif isinstance(handle, PlanTransferHandle):
+                setattr(handle, f"{name}_items", t.items)
+        elif t.mission_type == MISSION:
             self._adopt_plan(self._transfer_plan if handle.kind == "upload" else None)
-        self._finish_transfer(handle, t.error)
 
     def _finish_transfer(self, handle: TransferHandle, error: str | None) -> None:
         done, total = handle.progress
         handle.finish(error)
         self._emit(TransferEvent(handle.kind, done, total, True, error))
         if error is None:
-            self._log("info", f"mission {handle.kind}: done ({total} items)")
+            self._log("info", f"mission {handle.kind}: done ({_counts(handle, total)})")
         else:
             self._log("error", f"mission {handle.kind}: {error}")
 
@@ -172,8 +392,23 @@ class MissionTransfers:
             mission = mav_items_to_mission(handle.items, home, name="vehicle")
         except MissionCodecError as exc:
             return f"cannot read the vehicle's mission: {exc}"
+        if isinstance(handle, PlanTransferHandle):
+            try:
+                fence = fence_from_mav_items(handle.fence_items, home)
+            except FenceError as exc:
+                return f"cannot read the vehicle's fence: {exc}"
+            try:
+                rally = rally_from_mav_items(handle.rally_items, home)
+            except FenceError as exc:
+                return f"cannot read the vehicle's rally points: {exc}"
+            keep = not fence.empty or fence.return_point is not None
+            mission = replace(mission, fence=fence if keep else None, rally=rally)
         handle.mission = mission
         if self.plan is not None and _same_items(self.plan.items, handle.items):
+            if self.plan.mission.fence != mission.fence or \
+                    self.plan.mission.rally != mission.rally:
+                self.plan = replace(self.plan, mission=replace(
+                    self.plan.mission, fence=mission.fence, rally=mission.rally))
             self._emit(PlanEvent(self.plan, self.plan.mission))
             return None
         rebuilt = build_plan(mission, self.frame, home) if mission.items else None
@@ -181,6 +416,17 @@ class MissionTransfers:
             rebuilt = UploadPlan(mission, tuple(handle.items), (None,) * len(handle.items), ())
         self._adopt_plan(rebuilt)
         return None
+
+
+def _counts(handle: TransferHandle, total: int) -> str:
+    """'7 items', or '7 items; fence 5 items; rally 2 points'."""
+    text = f"{total} items"
+    counts = handle.counts if isinstance(handle, PlanTransferHandle) else {}
+    if "fence" in counts:
+        text += f"; fence {counts['fence']} items"
+    if "rally" in counts:
+        text += f"; rally {counts['rally']} points"
+    return text
 
 
 def _same_items(a: tuple[MavItem, ...], b: list[MavItem]) -> bool:

@@ -21,21 +21,35 @@ x/y/z mean metres from the vehicle's home whatever its home coordinates are.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+import re
+from dataclasses import dataclass, fields, is_dataclass, replace
+from typing import Any
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mission.codec import CMD_NAV_LOITER_TIME, mission_to_mav_items
+from autopilot.mission.fence import Geofence
 from autopilot.mission.lissajous import LissajousCurve, lissajous_curve
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import (
+    ChangeSpeed,
+    Command,
+    ConditionYaw,
     Delay,
     Home,
+    Jump,
     Land,
+    LandStart,
     Lissajous,
+    LoiterTurns,
+    LoiterUnlimited,
     Mission,
     MissionItem,
     ReturnToLaunch,
+    RoiNone,
+    SetRoi,
+    SplineWaypoint,
     Takeoff,
     Waypoint,
 )
@@ -82,12 +96,14 @@ def _encode_one(mission: Mission, item: MissionItem, home: Home, frame: str) -> 
 
 
 def build_plan(mission: Mission, frame: str = "local", home: Home | None = None) -> UploadPlan:
-    """The upload plan of ``mission`` (see module doc); seq numbers from 0."""
+    """The upload plan of ``mission`` (see module doc); seq numbers from 0. A jump's
+    DO_JUMP goes to the first MAVLink item of its target (a lissajous item's transit)."""
     origin = home or mission.home or Home()
     first = mission_to_mav_items(replace(mission, items=()), origin, frame)  # cruise speed
     items: list[MavItem] = list(first)
     owner: list[int | None] = [None] * len(first)
     legs: list[GuidedLeg] = []
+    jumps: list[tuple[int, int]] = []  # (seq of a DO_JUMP, its target file item)
     for index, item in enumerate(mission.items):
         if isinstance(item, Lissajous):
             curve = lissajous_curve(item)
@@ -100,10 +116,22 @@ def build_plan(mission: Mission, frame: str = "local", home: Home | None = None)
             hold_seq = len(items) + 1
             part = [wp, hold]
             legs.append(GuidedLeg(index, hold_seq, hold_seq + 1, curve))
+        elif isinstance(item, Jump):  # its target is patched below, once seqs are known
+            if not 0 <= item.target < len(mission.items):
+                raise ValueError(f"item {index + 1} (jump): jump to item {item.target + 1}, "
+                                 f"but the mission has {len(mission.items)} items")
+            part = _encode_one(mission, replace(item, target=0), origin, frame)
+            jumps.append((len(items), item.target))
         else:
             part = _encode_one(mission, item, origin, frame)
         items += part
         owner += [index] * len(part)
+    first_seq = {}
+    for seq, index in enumerate(owner):
+        if index is not None:
+            first_seq.setdefault(index, seq)
+    for seq, target in jumps:  # DO_JUMP param1: the target item's first MAVLink seq
+        items[seq] = replace(items[seq], param1=float(first_seq[target]))
     items = [replace(it, seq=i) for i, it in enumerate(items)]
     return UploadPlan(mission, tuple(items), tuple(owner), tuple(legs))
 
@@ -139,13 +167,132 @@ def planned_path(mission: Mission, rtl_alt_m: float = RTL_ALT_M,
             path.append(here)
         elif isinstance(item, Delay):
             continue
+        elif isinstance(item, LoiterTurns):
+            here = _loiter_circle(path, item, here, curve_points)
+        elif isinstance(item, (LoiterUnlimited, SplineWaypoint)):
+            north = here[0] if item.north_m is None else item.north_m
+            east = here[1] if item.east_m is None else item.east_m
+            here = (north, east, item.alt_m)
+            path.append(here)
+        elif not isinstance(item, KNOWN_ITEMS):  # a newer kind: a vertex if it has one
+            target = _flies_to(item, here)
+            if target is not None:
+                here = target
+                path.append(here)
     return path
 
 
-def item_summary(item: MissionItem) -> tuple[str, str, str, str, str]:
-    """(kind, x, y, z, detail) strings for the mission table."""
-    def num(v: float | None) -> str:
-        return "-" if v is None else f"{v:g}"
+DEFAULT_CIRCLE_RADIUS_M = 10.0
+"""ArduCopter's CIRCLE_RADIUS default (m): a LOITER_TURNS radius of 0 means it."""
+KNOWN_ITEMS = (Takeoff, Waypoint, Lissajous, Land, ReturnToLaunch, Delay, ChangeSpeed,
+               LoiterUnlimited, LoiterTurns, SplineWaypoint, ConditionYaw, SetRoi, RoiNone,
+               Jump, LandStart, Command)
+"""Item classes this module knows; others are shown by class name (``item_summary``)."""
+
+
+def _loiter_circle(path: list[tuple[float, float, float]], item: LoiterTurns,
+                   here: tuple[float, float, float], points: int
+                   ) -> tuple[float, float, float]:
+    """Append a LOITER_TURNS circle (one lap drawn, entered at its north point)."""
+    north = here[0] if item.north_m is None else item.north_m
+    east = here[1] if item.east_m is None else item.east_m
+    r = item.radius_m or DEFAULT_CIRCLE_RADIUS_M
+    sign = 1.0 if item.clockwise else -1.0
+    n = max(8, points // 8)
+    path += [(north + r * math.cos(2 * math.pi * k / n),
+              east + sign * r * math.sin(2 * math.pi * k / n), item.alt_m)
+             for k in range(n + 1)]
+    return path[-1]
+
+
+def _flies_to(item: Any, here: tuple[float, float, float]
+              ) -> tuple[float, float, float] | None:
+    """(north, east, alt) an item of an unknown class flies to: its ``north_m``/``east_m``
+    and ``alt_m`` (or the present altitude); None without a position."""
+    north, east = getattr(item, "north_m", None), getattr(item, "east_m", None)
+    if not _is_number(north) or not _is_number(east):
+        return None
+    alt = getattr(item, "alt_m", None)
+    return (float(north), float(east), float(alt) if _is_number(alt) else here[2])
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _num(v: Any) -> str:
+    return f"{v:g}" if _is_number(v) else "-"
+
+
+def kind_name(item: Any) -> str:
+    """'loiter_turns' for LoiterTurns: a class's snake-case name."""
+    return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", type(item).__name__).lower()
+
+
+PAYLOAD_KINDS = {183: "servo", 184: "servo", 181: "relay", 182: "relay", 203: "camera",
+                 206: "camera", 2000: "camera", 2001: "camera", 2500: "camera",
+                 2501: "camera", 205: "gimbal", 1000: "gimbal", 211: "gripper"}
+"""Short kind names of payload commands (MAV_CMD ids) in the mission table."""
+
+
+def command_detail(command: int, p: tuple[float, ...]) -> str:
+    """A payload command in words: 'servo 9 = 1900 us', 'camera every 5 m', ..."""
+    if command == 183:
+        return f"servo {p[0]:g} = {p[1]:g} us"
+    if command == 184:
+        return f"servo {p[0]:g} = {p[1]:g} us x{p[2]:g}, every {p[3]:g} s"
+    if command == 181:
+        return f"relay {p[0]:g} {'on' if p[1] else 'off'}"
+    if command == 182:
+        return f"relay {p[0]:g} toggled x{p[1]:g}, every {p[2]:g} s"
+    if command == 203:
+        return "camera shutter" if p[4] else "camera control"
+    if command == 206:
+        return f"camera every {p[0]:g} m" if p[0] else "camera distance trigger off"
+    if command == 2000:
+        count = "until stopped" if not p[2] else f"{p[2]:g} images"
+        return f"camera capture, {count}, every {p[1]:g} s"
+    if command in (2001, 2501):
+        return "camera stop"
+    if command == 2500:
+        return "video start"
+    if command == 205:
+        return f"gimbal pitch {p[0]:g}, roll {p[1]:g}, yaw {p[2]:g} deg"
+    if command == 1000:
+        return f"gimbal pitch {p[0]:g}, yaw {p[1]:g} deg"
+    if command == 211:
+        return f"gripper {p[0]:g} {'grab' if p[1] else 'release'}"
+    shown = ", ".join(f"{v:g}" for v in p if _is_number(v))
+    return f"{_command_name(command)} ({shown})"
+
+
+def _command_name(command: int) -> str:
+    entry = mavlink2.enums["MAV_CMD"].get(command)
+    return entry.name.removeprefix("MAV_CMD_") if entry else f"MAV_CMD {command}"
+
+
+def _yaw_detail(item: ConditionYaw) -> str:
+    if item.relative:
+        turn = " ccw" if item.direction < 0 else " cw" if item.direction > 0 else ""
+        text = f"yaw by {item.angle_deg:g} deg{turn}"
+    else:
+        text = f"yaw to {item.angle_deg:g} deg"
+    return text + (f" at {item.rate_deg_s:g} deg/s" if item.rate_deg_s else "")
+
+
+def _fields_text(item: Any) -> str:
+    """'name value, ...' of a dataclass item's fields (positions left out: own columns)."""
+    if not is_dataclass(item):
+        return ""
+    skip = {"north_m", "east_m", "alt_m"}
+    return ", ".join(f"{f.name} {_num(v) if _is_number(v) else v}" for f in fields(item)
+                     if f.name not in skip and (v := getattr(item, f.name)) is not None)
+
+
+def item_summary(item: MissionItem | Any) -> tuple[str, str, str, str, str]:
+    """(kind, x, y, z, detail) strings for the mission table; an item class this module
+    does not know shows its snake-case class name, its position and a readable detail."""
+    num = _num
 
     if isinstance(item, Takeoff):
         return "takeoff", "-", "-", num(item.alt_m), ""
@@ -168,4 +315,50 @@ def item_summary(item: MissionItem) -> tuple[str, str, str, str, str]:
         return "rtl", "-", "-", "-", ""
     if isinstance(item, Delay):
         return "delay", "-", "-", "-", f"{item.seconds:g} s"
-    return "change_speed", "-", "-", "-", f"{item.speed_m_s:g} m/s"
+    if isinstance(item, ChangeSpeed):
+        return "change_speed", "-", "-", "-", f"{item.speed_m_s:g} m/s"
+    if isinstance(item, LoiterTurns):
+        radius = (f"{item.radius_m:g} m" if item.radius_m else
+                  f"{DEFAULT_CIRCLE_RADIUS_M:g} m (CIRCLE_RADIUS)")
+        detail = f"{item.turns:g} x {radius}" + ("" if item.clockwise else ", ccw")
+        return "loiter_turns", num(item.north_m), num(item.east_m), num(item.alt_m), detail
+    if isinstance(item, LoiterUnlimited):
+        return ("loiter_unlim", num(item.north_m), num(item.east_m), num(item.alt_m),
+                "until moved on")
+    if isinstance(item, SplineWaypoint):
+        detail = f"hold {item.hold_s:g} s" if item.hold_s else ""
+        return "spline", num(item.north_m), num(item.east_m), num(item.alt_m), detail
+    if isinstance(item, ConditionYaw):
+        return "yaw", "-", "-", "-", _yaw_detail(item)
+    if isinstance(item, SetRoi):
+        return ("roi", num(item.north_m), num(item.east_m), num(item.alt_m),
+                f"ROI at {item.north_m:g}, {item.east_m:g} m, alt {item.alt_m:g} m")
+    if isinstance(item, RoiNone):
+        return "roi_none", "-", "-", "-", "ROI cleared"
+    if isinstance(item, Jump):
+        times = "for ever" if item.repeat < 0 else f"x{item.repeat}"
+        return "jump", "-", "-", "-", f"jump to {item.target + 1} ({times})"
+    if isinstance(item, LandStart):
+        return "land_start", "-", "-", "-", "land start"
+    if isinstance(item, Command):
+        p = tuple(item.params)
+        kind = PAYLOAD_KINDS.get(item.command, "command")
+        return kind, "-", "-", "-", command_detail(item.command, p)
+    xyz = (num(getattr(item, k, None)) for k in ("north_m", "east_m", "alt_m"))
+    return (kind_name(item), *xyz, _fields_text(item))
+
+
+def fence_summary(fence: Geofence | None) -> str:
+    """'1 inclusion polygon, 2 exclusion circles, return point', or 'none'."""
+    if fence is None:
+        return "none"
+    parts = []
+    for shapes, word in ((fence.polygons, "polygon"), (fence.circles, "circle")):
+        for inclusion in (True, False):
+            n = sum(1 for s in shapes if s.inclusion == inclusion)
+            if n:
+                parts.append(f"{n} {'inclusion' if inclusion else 'exclusion'} {word}"
+                             + ("s" if n > 1 else ""))
+    if fence.return_point is not None:
+        parts.append("return point")
+    return ", ".join(parts) or "none"

@@ -84,6 +84,13 @@ class Snapshot:
     tlog_path: str | None = None
 
     @property
+    def initialising(self) -> bool:
+        """True while the vehicle heartbeats MAV_STATE_BOOT (it is starting: ArduPilot
+        initialising, this project's vehicle loading its flight kernels; it refuses to
+        arm until its heartbeat says STANDBY)."""
+        return self.system_status == "BOOT"
+
+    @property
     def altitude_m(self) -> float | None:
         """Altitude above home (m, up)."""
         return None if self.pos_ned is None else -self.pos_ned[2]

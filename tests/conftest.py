@@ -5,7 +5,9 @@ about three minutes of a fresh test run, one after the other in whichever test n
 each first.  A background ``python -m autopilot.flight.warmup --reverse`` compiles them
 from the last combination while the tests work from the first, so most are loaded
 from the cache when a test reaches them; on a warm cache it finishes in a second or
-two.  It is stopped when the session ends.  ``TRICOPTER_NO_WARMUP=1`` turns it off.
+two.  It is stopped when the session ends.  ``TRICOPTER_NO_WARMUP=1`` turns it off; the
+suite sets it for the processes it starts, so the vehicles under test do not start
+their own (``autopilot --background-warmup``).
 """
 
 from __future__ import annotations
@@ -25,6 +27,9 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     _WARMUP.append(subprocess.Popen(
         [sys.executable, "-m", "autopilot.flight.warmup", "--reverse"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    # The vehicles the tests start would otherwise each start a background warm-up of
+    # their own after compiling their first kernel: the same work, twice at once.
+    os.environ["TRICOPTER_NO_WARMUP"] = "1"
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:

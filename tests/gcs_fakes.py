@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -15,6 +15,10 @@ from autopilot.control.gains import default_gains
 from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mavlink.param_server import ParamServer, ParamSpec
 from autopilot.mavlink.params_table import param_specs
+from autopilot.mission.fence import FenceError, fence_from_mav_items, rally_from_mav_items
+from autopilot.mission.mav_item import MavItem
+from autopilot.mission.model import Home
+from autopilot.mission.wire import decode_item, item_to_message
 
 R = mavlink2
 FAKE_PARAMS = ("CTRL_TYPE", "PID_X_KP", "PID_X_KD", "WPNAV_SPEED")
@@ -32,12 +36,75 @@ def real_specs(names: tuple[str, ...] = FAKE_PARAMS) -> list[ParamSpec]:
 
 
 SPECS = real_specs()
+FENCE_AND_RALLY = (R.MAV_PROTOCOL_CAPABILITY_MISSION_INT | R.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                   | R.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                   | R.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+"""AUTOPILOT_VERSION.capabilities of an ArduCopter that stores fences and rally points."""
+
+
+@dataclass
+class TypedStore:
+    """One mission_type's store (fence 1 or rally 2) as ArduCopter keeps it: COUNT,
+    REQUEST_INT/ITEM_INT, ACK upload (validated whole: a bad fence is refused with
+    MAV_MISSION_INVALID and the stored one kept), REQUEST_LIST/REQUEST_INT download,
+    CLEAR_ALL. No retries: the fake link loses nothing."""
+
+    mission_type: int
+    items: tuple[MavItem, ...] = ()
+    uploads: int = 0
+    refuse: int | None = None  # a MAV_MISSION_RESULT to answer every upload with
+    _incoming: list[MavItem] | None = None
+    _count: int = 0
+    _client: tuple[int, int] = (0, 0)
+
+    def handle(self, mav: R.MAVLink, msg: R.MAVLink_message, home: Home
+               ) -> list[R.MAVLink_message]:
+        kind, client = msg.get_type(), (msg.get_srcSystem(), msg.get_srcComponent())
+        if kind == "MISSION_COUNT":
+            self._client, self._count, self._incoming = client, msg.count, []
+            if msg.count == 0:
+                return [self._commit(mav, home)]
+            return [mav.mission_request_int_encode(*client, 0, self.mission_type)]
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self._incoming is not None:
+            if msg.seq != len(self._incoming) or client != self._client:
+                return []
+            self._incoming.append(decode_item(msg))
+            if len(self._incoming) < self._count:
+                return [mav.mission_request_int_encode(*client, len(self._incoming),
+                                                       self.mission_type)]
+            return [self._commit(mav, home)]
+        if kind == "MISSION_REQUEST_LIST":
+            return [mav.mission_count_encode(*client, len(self.items), self.mission_type)]
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and msg.seq < len(self.items):
+            out = item_to_message(mav, self.items[msg.seq], client)
+            out.mission_type = self.mission_type
+            return [out]
+        if kind == "MISSION_CLEAR_ALL":
+            self.items = ()
+            return [mav.mission_ack_encode(*client, R.MAV_MISSION_ACCEPTED, self.mission_type)]
+        return []
+
+    def _commit(self, mav: R.MAVLink, home: Home) -> R.MAVLink_message:
+        items = [replace(it, seq=i, mission_type=self.mission_type)
+                 for i, it in enumerate(self._incoming or [])]
+        self._incoming = None
+        if self.refuse is not None:
+            return mav.mission_ack_encode(*self._client, self.refuse, self.mission_type)
+        try:
+            (fence_from_mav_items if self.mission_type == 1 else rally_from_mav_items)(
+                items, home)
+        except FenceError:
+            return mav.mission_ack_encode(*self._client, R.MAV_MISSION_INVALID,
+                                          self.mission_type)
+        self.items, self.uploads = tuple(items), self.uploads + 1
+        return mav.mission_ack_encode(*self._client, R.MAV_MISSION_ACCEPTED, self.mission_type)
+
 MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9}
 
 
 @dataclass
 class FakeVehicle:
-    """A scripted ArduCopter-like vehicle (sysid 1, compid 1) on fake time.
+    """A scripted ArduCopter-like vehicle (``sysid``, default 1; compid 1) on fake time.
 
     ``speedup`` maps GCS seconds to vehicle seconds. ``refuse`` maps a command id to the
     MAV_RESULT it answers (with a STATUSTEXT saying why); ``silent`` commands get no ACK.
@@ -45,7 +112,8 @@ class FakeVehicle:
     the STATUSTEXT 'PreArm: <prearm>' (the reason trails the ACK), MISSION_START without
     a mission is DENIED ('Mission start refused: no mission'), and armed in AUTO with a
     mission it flies: it climbs to ``climb_to_m``, MISSION_CURRENT says ACTIVE and
-    EXTENDED_SYS_STATE IN_AIR (both sent when they change).
+    EXTENDED_SYS_STATE IN_AIR (both sent when they change). With ``finish_after_s``,
+    that many vehicle seconds into the mission it is at its last item, lands and disarms.
     """
 
     speedup: float = 1.0
@@ -63,12 +131,18 @@ class FakeVehicle:
     prearm: str = ""
     climb_to_m: float = 3.0
     in_air: bool = False
+    capabilities: int | None = None
+    sysid: int = 1
+    finish_after_s: float | None = None
+    mission_starts: list[float] = field(default_factory=list)  # vehicle times (s)
 
     def __post_init__(self) -> None:
-        self.mav = R.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.mav = R.MAVLink(None, srcSystem=self.sysid, srcComponent=1)
         self.parser = R.MAVLink(None)
-        self.missions = MissionServer()
-        self.params = ParamServer(SPECS, on_change=self._param_changed)
+        self.missions = MissionServer(sysid=self.sysid)
+        self.fence = TypedStore(1)
+        self.rally = TypedStore(2)
+        self.params = ParamServer(SPECS, sysid=self.sysid, on_change=self._param_changed)
         self.outbox: list[R.MAVLink_message] = []
         self.received: list[R.MAVLink_message] = []
         self.commands: list[R.MAVLink_message] = []
@@ -78,6 +152,7 @@ class FakeVehicle:
         self._next_pos = 0.0
         self._sent = 0
         self._status: tuple[int, ...] | None = None  # last MISSION_CURRENT/landed state sent
+        self._was_flying = False
 
     # ---- wire ------------------------------------------------------------------------
 
@@ -110,8 +185,14 @@ class FakeVehicle:
 
     def handle(self, msg: R.MAVLink_message, now: float) -> None:
         kind = msg.get_type()
-        for _peer, reply in self.missions.handle(msg, now, "gcs"):
-            self.emit(reply)
+        store = self._typed_store(msg)
+        if store is not None:
+            lat, lon, alt = self.home or (47.397742, 8.545594, 488.0)
+            for reply in store.handle(self.mav, msg, Home(lat, lon, alt)):
+                self.emit(reply)
+        else:
+            for _peer, reply in self.missions.handle(msg, now, "gcs"):
+                self.emit(reply)
         for reply in self.params.handle(msg, now):
             self.emit(reply)
         if kind == "COMMAND_LONG":
@@ -123,6 +204,17 @@ class FakeVehicle:
                 self.pos_ned = (msg.x, msg.y, msg.z)
         elif kind == "MISSION_SET_CURRENT":
             self.set_seq(msg.seq)
+
+    def _typed_store(self, msg: R.MAVLink_message) -> TypedStore | None:
+        """The fence or rally store a mission message is for (None: the mission server)."""
+        if not msg.get_type().startswith("MISSION_") or self.capabilities is None:
+            return None
+        mtype = getattr(msg, "mission_type", 0)
+        bits = {1: R.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,
+                2: R.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY}
+        if mtype not in bits or not self.capabilities & bits[mtype]:
+            return None
+        return self.fence if mtype == 1 else self.rally
 
     @property
     def flying_mission(self) -> bool:
@@ -146,7 +238,7 @@ class FakeVehicle:
 
     def _command(self, msg: R.MAVLink_message, now: float) -> None:
         cmd = msg.command
-        if cmd in self.silent:
+        if cmd in self.silent or msg.target_system not in (0, self.sysid):
             return
         result = self.refuse.get(cmd, R.MAV_RESULT_ACCEPTED)
         why = self._refusal(msg) if result == R.MAV_RESULT_ACCEPTED else ""
@@ -169,6 +261,10 @@ class FakeVehicle:
             self.set_seq(int(msg.param1))
         elif cmd == R.MAV_CMD_NAV_LAND:
             self.custom_mode = MODES["LAND"]
+        elif (cmd == R.MAV_CMD_REQUEST_MESSAGE and self.capabilities is not None
+              and int(msg.param1) == R.MAVLINK_MSG_ID_AUTOPILOT_VERSION):
+            self.emit(self.mav.autopilot_version_encode(
+                self.capabilities, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0))
         elif cmd == R.MAV_CMD_GET_HOME_POSITION and self.home is not None:
             lat, lon, alt = self.home
             self.emit(self.mav.home_position_encode(
@@ -213,6 +309,7 @@ class FakeVehicle:
         for _peer, reply in self.missions.poll(now):
             self.emit(reply)
         vt = (now - self.t0) * self.speedup
+        self._finish(vt)
         if vt >= self._next_hb:
             self._next_hb = vt + 1.0
             base = R.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
@@ -228,6 +325,20 @@ class FakeVehicle:
                 self.pos_ned = (n, e, max(d - 0.05, -self.climb_to_m))
             self.emit(self.mav.local_position_ned_encode(
                 self.time_boot_ms(now), *self.pos_ned, 0.0, 0.0, 0.0))
+
+
+    def _finish(self, vt: float) -> None:
+        """Note when the mission began; end it ``finish_after_s`` later (landed)."""
+        flying = self.flying_mission
+        if flying and not self._was_flying:
+            self.mission_starts.append(vt)
+        self._was_flying = flying
+        if not flying or self.finish_after_s is None:
+            return
+        if vt - self.mission_starts[-1] >= self.finish_after_s:
+            self.armed = self.in_air = self._was_flying = False
+            self.pos_ned = (self.pos_ned[0], self.pos_ned[1], 0.0)
+            self.set_seq(len(self.missions.items) - 1)
 
 
 class FakeTransport:
@@ -284,6 +395,61 @@ class LiveTransport(FakeTransport):
         self.now = self.clock()
         self.vehicle.step(self.now)
         return super().receive()
+
+
+class FleetTransport:
+    """UdpLinks' interface over in-memory pipes to several FakeVehicles (different
+    sysids), each its own peer ``("vehicle", sysid)``, as vehicles sending from their own
+    sockets to one GCS port. ``now`` is set by the test (or ``clock`` steps the vehicles
+    on each ``receive``, as LiveTransport does); ``sent`` holds (peer, message)."""
+
+    def __init__(self, vehicles: list[FakeVehicle],
+                 clock: Callable[[], float] | None = None) -> None:
+        self.vehicles = {("vehicle", v.sysid): v for v in vehicles}
+        self.clock = clock
+        self.now = 0.0
+        self.sent: list[tuple[tuple[str, int], R.MAVLink_message]] = []
+        self.closed = False
+        self._known: list[tuple[str, int]] = []
+        self._mavs = {p: R.MAVLink(None, srcSystem=255, srcComponent=190)
+                      for p in self.vehicles}
+
+    def add(self, vehicle: FakeVehicle) -> None:
+        """Another vehicle starts sending."""
+        peer = ("vehicle", vehicle.sysid)
+        self.vehicles[peer] = vehicle
+        self._mavs[peer] = R.MAVLink(None, srcSystem=255, srcComponent=190)
+
+    @property
+    def peers(self) -> tuple[tuple[str, int], ...]:
+        return tuple(self._known)
+
+    def receive(self) -> list[tuple[tuple[str, int], R.MAVLink_message]]:
+        if self.clock is not None:
+            self.now = self.clock()
+            for v in self.vehicles.values():
+                v.step(self.now)
+        out = []
+        for peer, v in self.vehicles.items():
+            msgs, v.outbox = v.outbox, []
+            if msgs and peer not in self._known:
+                self._known.append(peer)
+            out += [(peer, m) for m in msgs]
+        return out
+
+    def send(self, peer: tuple[str, int], msg: R.MAVLink_message) -> bool:
+        mav = self._mavs[peer]
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) % 256
+        self.sent.append((peer, msg))
+        self.vehicles[peer].deliver(buf, self.now)
+        return True
+
+    def broadcast(self, msg: R.MAVLink_message) -> int:
+        return sum(self.send(p, msg) for p in self._known)
+
+    def close(self) -> None:
+        self.closed = True
 
 
 class FakeLink:

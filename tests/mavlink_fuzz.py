@@ -39,7 +39,9 @@ STATE_COMMANDS = frozenset({  # README "Commands": the ones that change the vehi
     C.MAV_CMD_DO_SET_MISSION_CURRENT,
 })
 CHANNELS = ("X", "Y", "Z", "ROLL", "PITCH", "YAW")  # README: "CH = X, Y, Z, ROLL, ..."
-INTEGER_PARAMS = frozenset({"CTRL_TYPE", "FS_GCS_ENABLE", "DISARM_DELAY", "ARMING_CHECK"})
+INTEGER_PARAMS = frozenset({"CTRL_TYPE", "FS_GCS_ENABLE", "DISARM_DELAY", "ARMING_CHECK",
+                            "RTL_LOIT_TIME", "FENCE_ENABLE", "FENCE_TYPE", "FENCE_ACTION",
+                            "RALLY_INCL_HOME"})
 """Whole-number parameters (ArduPilot's types for the ones it has)."""
 
 

@@ -62,7 +62,10 @@ class Vehicle:
         self.texts: list[str] = []
         self.reached: list[int] = []
         self.last: dict[str, object] = {}
-        self.hb = self.wait("HEARTBEAT", 120.0)
+        # It heartbeats BOOT while its kernels load (tests/test_first_start.py); 120 s
+        # covers a compile on an empty cache.
+        self.hb = self.wait("HEARTBEAT", 120.0,
+                            lambda m: m.system_status != mavutil.mavlink.MAV_STATE_BOOT)
         self.wait("LOCAL_POSITION_NED", 10.0, lambda m: m.time_boot_ms >= 200)
 
     # -- receiving ------------------------------------------------------------------

@@ -182,8 +182,8 @@ def test_load_any_mission_dispatch(tmp_path: Path) -> None:
                         "1\t0\t3\t22\tx\t0\t0\t0\t0\t0\t5\t1\n",
          r"c\.waypoints: line 3: field 5 \(param1\) must be a number, got 'x'"),
         ("d.waypoints", "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47\t8\t400\t1\n\n"
-                        "1\t0\t3\t18\t0\t0\t0\t0\t47\t8\t5\t1\n",
-         r"d\.waypoints: line 4 \(seq 1, MAV_CMD_NAV_LOITER_TURNS\): command 18 is not supp"),
+                        "1\t0\t3\t31\t0\t0\t0\t0\t47\t8\t5\t1\n",
+         r"d\.waypoints: line 4 \(seq 1, MAV_CMD_NAV_LOITER_TO_ALT\): command 31 is not supp"),
         ("e.waypoints", "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47\t8\t400\t1\n"
                         "2\t0\t3\t22\t0\t0\t0\t0\t0\t0\t5\t1\n",
          r"e\.waypoints: line 3: seq 2 out of order \(expected 1\)"),

@@ -262,7 +262,7 @@ def test_seq0_home_rule() -> None:
 @pytest.mark.parametrize(
     ("item", "message"),
     [
-        (MavItem(seq=2, frame=3, command=18), r"seq 2 \(MAV_CMD_NAV_LOITER_TURNS\): command 18 "
+        (MavItem(seq=2, frame=3, command=31), r"seq 2 \(MAV_CMD_NAV_LOITER_TO_ALT\): command 31 "
                                               r"is not supported \(supported: NAV_WAYPOINT 16"),
         (wp(2, 10, 1, 1, 5.0), r"seq 2 \(NAV_WAYPOINT\): frame 10 \(MAV_FRAME_GLOBAL_TERRAIN_ALT\)"
                                r": terrain-relative altitude is not supported"),

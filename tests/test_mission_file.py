@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from autopilot.mission.fleet_file import is_fleet_file
 from autopilot.mission.model import (
     ChangeSpeed,
     Delay,
@@ -86,7 +87,8 @@ def test_figure_eights_are_eqs_41_42(name: str, omega: float, duration: float) -
 # --------------------------------------------------------------------------- dump / load
 
 
-@pytest.mark.parametrize("path", sorted(MISSIONS.glob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", sorted(p for p in MISSIONS.glob("*.yaml") if not is_fleet_file(p)),
+                         ids=lambda p: p.stem)
 def test_paper_missions_dump_and_load_back_equal(path: Path, tmp_path: Path) -> None:
     m = load_mission(path)
     again = load_mission(write(tmp_path, dump_mission(m), "again.yaml"))
@@ -218,7 +220,8 @@ def test_unknown_item_kind_suggests(tmp_path: Path) -> None:
     src, e = error_of(tmp_path, HEAD + "  - rtl: {}\n  - waypont: {x: 1, y: 2, z: 3}\n")
     assert str(e) == (
         f"{src}: item 2: unknown item kind 'waypont' (known: takeoff, waypoint, lissajous, "
-        "land, rtl, delay, change_speed); did you mean 'waypoint'?"
+        "land, rtl, delay, change_speed, loiter_unlimited, loiter_turns, spline_waypoint, "
+            "condition_yaw, roi, roi_none, jump, land_start, command); did you mean 'waypoint'?"
     )
 
 

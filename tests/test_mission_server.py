@@ -226,7 +226,7 @@ def test_capacity():
         (wp(1, frame=11), False, R.MAV_MISSION_UNSUPPORTED_FRAME),
         (wp(1, frame=42), False, R.MAV_MISSION_UNSUPPORTED_FRAME),
         (wp(1, frame=2), False, R.MAV_MISSION_UNSUPPORTED_FRAME),  # waypoint needs a position
-        (wp(1, command=183), False, R.MAV_MISSION_UNSUPPORTED),  # DO_SET_SERVO
+        (wp(1, command=31), False, R.MAV_MISSION_UNSUPPORTED),  # NAV_LOITER_TO_ALT
         (wp(1, param1=math.nan), False, R.MAV_MISSION_INVALID_PARAM1),  # hold time
         (wp(1, param2=math.inf), False, R.MAV_MISSION_INVALID_PARAM2),
         (wp(1, param4=-math.inf), False, R.MAV_MISSION_INVALID_PARAM4),
@@ -287,17 +287,19 @@ def test_broadcast_target_accepted(server, gcs):
     assert only(gcs.send(server, "mission_count", 0, 0, 1, 0), "MISSION_REQUEST_INT").seq == 0
 
 
-def test_fence_and_rally_answered_as_empty_or_unsupported(server, gcs):
+def test_fence_and_rally_stores_start_empty_and_unknown_types_are_unsupported(server, gcs):
+    # fence (1) and rally (2) have stores of their own (tests/test_fence_protocol.py)
     gcs.upload(server, mission(2))
     for mtype in (1, 2):
         count = only(gcs.send(server, "mission_request_list", 1, 1, mtype), "MISSION_COUNT")
         assert (count.count, count.mission_type) == (0, mtype)
-        reply = gcs.send(server, "mission_count", 1, 1, 3, mtype)
-        assert ack(reply, mtype) == R.MAV_MISSION_UNSUPPORTED
         reply = gcs.send(server, "mission_request_int", 1, 1, 0, mtype)
-        assert ack(reply, mtype) == R.MAV_MISSION_UNSUPPORTED
+        assert ack(reply, mtype) == R.MAV_MISSION_INVALID_SEQUENCE
         reply = gcs.send(server, "mission_clear_all", 1, 1, mtype)
         assert ack(reply, mtype) == R.MAV_MISSION_ACCEPTED
+    for name, args in (("mission_count", (3, 3)), ("mission_request_int", (0, 3)),
+                       ("mission_request_list", (3,)), ("mission_clear_all", (3,))):
+        assert ack(gcs.send(server, name, 1, 1, *args), 3) == R.MAV_MISSION_UNSUPPORTED
     assert server.items == tuple(mission(2)) and not server.uploading
 
 

@@ -302,3 +302,48 @@ def test_load_empty_and_missing(tmp_path):
     assert load_params(empty, SPECS) == {}
     with pytest.raises(FileNotFoundError):
         load_params(tmp_path / "missing.yaml", SPECS)
+
+
+# ---- linked names (ParamSpec.same_as) ---------------------------------------------
+
+LINKED = SPECS + [
+    ParamSpec("OLD_ID", INT32, 1, 1, 255, "system id"),
+    ParamSpec("NEW_ID", INT32, 1, 1, 255, "system id, newer name", same_as="OLD_ID"),
+]
+
+
+def test_linked_names_are_set_together_and_both_broadcast():
+    changes = []
+    server = ParamServer(LINKED, on_change=lambda n, v: changes.append((n, v)))
+    out = server.handle(gcs_set("NEW_ID", 7.0), 0.0)
+    assert [(m.param_id, m.param_value) for m in out] == [("NEW_ID", 7.0), ("OLD_ID", 7.0)]
+    assert server.value("OLD_ID") == server.value("NEW_ID") == 7.0
+    assert changes == [("NEW_ID", 7.0)]
+    out = server.set_value("OLD_ID", 9.0, 0.0)
+    assert [m.param_id for m in out] == ["OLD_ID", "NEW_ID"]
+    assert server.value("NEW_ID") == 9.0
+    bad = server.handle(gcs_set("OLD_ID", 300.0), 0.0)
+    assert types(bad) == ["PARAM_VALUE", "PARAM_ERROR"]
+    assert server.value("OLD_ID") == server.value("NEW_ID") == 9.0
+    assert server.linked("PID_KP_X") == ("PID_KP_X",)
+
+
+def test_a_vetoed_change_keeps_both_linked_names():
+    def veto(name, value):
+        raise ValueError("no")
+
+    server = ParamServer(LINKED, on_change=veto)
+    server.handle(gcs_set("NEW_ID", 5.0), 0.0)
+    assert server.value("OLD_ID") == server.value("NEW_ID") == 1.0
+
+
+def test_linked_values_given_at_start_and_bad_links_refused():
+    server = ParamServer(LINKED, values={"NEW_ID": 4})
+    assert server.value("OLD_ID") == 4.0
+    with pytest.raises(ValueError, match="not in the table"):
+        ParamServer(SPECS + [ParamSpec("NEW_ID", INT32, 1, 1, 255, same_as="NOPE")])
+    with pytest.raises(ValueError, match="bounds"):
+        ParamServer(SPECS + [ParamSpec("OLD_ID", INT32, 1, 1, 255),
+                             ParamSpec("NEW_ID", INT32, 1, 1, 100, same_as="OLD_ID")])
+    with pytest.raises(ValueError, match="itself"):
+        ParamSpec("OLD_ID", INT32, 1, 1, 255, same_as="OLD_ID")

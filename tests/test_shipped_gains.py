@@ -17,11 +17,13 @@ from autopilot.control import registry
 from autopilot.control.gains import default_gains
 from autopilot.flight.flight import Flight
 from autopilot.flight.fly import fly_mission
+from autopilot.mission.fleet_file import is_fleet_file
 from autopilot.mission.yaml_file import load_mission
 from sim.environment import wind_from_speed
 from sim.params import SimParams
 
-MISSIONS = sorted((Path(__file__).resolve().parent.parent / "missions").glob("*.yaml"))
+MISSIONS = sorted(p for p in (Path(__file__).resolve().parent.parent / "missions").glob("*.yaml")
+                  if not is_fleet_file(p))  # a fleet file names missions, it is none
 RMS_MAX_M = 0.10
 MAX_MAX_M = 0.30
 

@@ -181,6 +181,28 @@ def test_rtl_returns_home_and_lands():
     assert np.hypot(*v.flight.pos_ned[0:2]) < 0.3
 
 
+def rtl_hold_over_home_s(loiter_s: float) -> float:
+    """Seconds from arriving over home in RTL to the start of the descent."""
+    v = airborne(2.0, VehicleSettings(rtl_loiter_s=loiter_s))
+    assert v.reposition(v.t_s, 4.0, 0.0, 2.0).ok
+    v.step(v.t_s + 12.0)
+    assert v.set_mode(Mode.RTL, v.t_s).ok
+    over_home_s = None
+    while v.armed and v.t_s < 80.0:
+        v.step(v.t_s + 0.05)
+        n, e, d = v.flight.pos_ned
+        if over_home_s is None and np.hypot(n, e) < 0.05:
+            over_home_s = v.t_s
+        if over_home_s is not None and -d < v.settings.rtl_alt_m - 0.1:
+            return v.t_s - over_home_s
+    raise AssertionError("RTL never descended over home")
+
+
+def test_rtl_holds_above_home_for_its_loiter_time_then_lands():
+    # RTL_LOIT_TIME 3000 ms: the descent starts 3 s later than without a hold.
+    assert rtl_hold_over_home_s(3.0) - rtl_hold_over_home_s(0.0) == pytest.approx(3.0, abs=0.15)
+
+
 def reached_seqs(v: Vehicle, m: MissionBridge) -> list[int]:
     """The seqs of the items the vehicle reported reached since the last events."""
     return [m.seq_of(e.step) for e in v.take_events() if e.kind == "reached"]

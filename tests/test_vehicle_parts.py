@@ -9,7 +9,7 @@ import pytest
 from autopilot.flight.flight import Flight
 from autopilot.mission.model import Land, ReturnToLaunch
 from autopilot.vehicle.failsafes import Failsafes, Watch
-from autopilot.vehicle.modes import HOLD_MODES, UNARMABLE_MODES, Mode, entry
+from autopilot.vehicle.modes import HOLD_MODES, MISSION_MODES, UNARMABLE_MODES, Mode, entry
 from autopilot.vehicle.prearm import prearm_failure
 from autopilot.vehicle.settings import VehicleSettings
 
@@ -18,8 +18,9 @@ from autopilot.vehicle.settings import VehicleSettings
 @pytest.mark.parametrize(("armed", "flying"), [(False, False), (True, False), (True, True)])
 def test_mode_entries_follow_the_mode_table(old, new, armed, flying):
     e = entry(old, new, armed, flying, cruise_speed_m_s=2.0)
-    assert e.pause_mission == (old == Mode.AUTO)
+    assert e.pause_mission == (old in MISSION_MODES)
     assert e.start_mission == (new == Mode.AUTO and armed)
+    assert e.land_start == (new == Mode.AUTO_RTL and flying)
     assert e.disarm == (armed and not flying and new in UNARMABLE_MODES)
     assert e.hold == (flying and new in HOLD_MODES)
     if flying and new == Mode.RTL:

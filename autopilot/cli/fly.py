@@ -33,10 +33,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def result_dict(rec: FlightRecord, mission_name: str, controller: str, plant: str,
                 wall_s: float, params: SimParams | None = None) -> dict:
-    """The JSON object `--json` prints: the names, ``flight_metrics`` and the wall time."""
+    """The JSON object `--json` prints: the names, ``flight_metrics``, the fence breaches
+    ([{"t_s", "text"}], empty without any) and the wall time."""
     params = params or SimParams()
     return {"mission": mission_name, "controller": controller, "plant": plant,
             **flight_metrics(rec, params.limits, params.control_dt_s),
+            "fence_breaches": [{"t_s": t, "text": text} for t, text in rec.fence_breaches],
             "wall_time_s": wall_s}
 
 
@@ -106,6 +108,8 @@ def _print_table(out: dict) -> None:
     table.add_row("ITAE (eq. 40)", f"{out['itae']:.2f}")
     table.add_row("final position NED (m)",
                   ", ".join(f"{v:.2f}" for v in out["final_pos_ned"]))
+    for breach in out["fence_breaches"]:
+        table.add_row("fence breach", f"{breach['text']} at {breach['t_s']:.1f} s")
     table.add_row("wall time (s)", f"{out['wall_time_s']:.3f}")
     Console().print(table)
 

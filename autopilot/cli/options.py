@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
 from autopilot.control import registry
-from autopilot.control.gains import GainsFileError, load_gains_file
+from autopilot.control.gains import Gains, GainsFileError, load_gains_file
 from autopilot.flight.conditions import with_conditions
 from autopilot.flight.flight import Flight
 from sim.params import SimParams, load_sim_params
@@ -50,14 +51,23 @@ def sim_params_from_args(args: argparse.Namespace) -> SimParams:
         raise OptionError(f"--wind-dir-deg: {exc}") from None
 
 
-def flight_from_args(args: argparse.Namespace) -> Flight:
-    """A Flight built from the shared options; OptionError for bad values."""
+def flight_from_args(args: argparse.Namespace, gains: Mapping[str, Gains] | None = None
+                     ) -> Flight:
+    """A Flight built from the shared options; OptionError for bad values.
+
+    ``gains``: every controller's gains, already loaded (a fleet loads them once, not
+    once per vehicle); else ``--gains`` and the shipped files are read.
+    """
     try:
         registry.spec(args.controller)
     except ValueError as exc:
         raise OptionError(str(exc)) from None
     if args.plant not in ("paper", "full"):
         raise OptionError(f"unknown plant '{args.plant}' (choose paper or full)")
+    if gains is not None:
+        return Flight(plant=args.plant, controller=args.controller,
+                      params=sim_params_from_args(args), gains=dict(gains),
+                      rng=np.random.default_rng(getattr(args, "seed", 0)))
     gains = {}
     if getattr(args, "gains", None):
         try:

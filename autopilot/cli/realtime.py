@@ -20,6 +20,17 @@ A pass that finds it behind by more than two pass intervals (``late_after_s``: t
 did not keep its pace, because a pass took too long or the process was not scheduled) is
 counted in ``stats.late_passes``.  The wall clock and sleep are injectable for tests.
 
+Start-up: with a ``readiness`` (``autopilot.flight.kernel_readiness.KernelReadiness``) the
+vehicle starts in BOOT (``vehicle.ready`` False: HEARTBEAT ``MAV_STATE_BOOT``, arming
+refused, nothing flown) and the loop answers the link meanwhile.  The first pass runs
+before the readiness worker starts, so the first HEARTBEAT always says BOOT and the
+telemetry's own small kernels are compiled before a long compile holds numba's lock.
+Each pass prints the worker's lines (one per kernel) on stdout; once the closed loop of
+the vehicle's controller of the moment is ready (one changed while booting is requested
+from the worker) the vehicle leaves BOOT, says ``Kernels ready in X s`` (a STATUSTEXT),
+sends a STANDBY HEARTBEAT at once (besides its 1 Hz ones) and the console shows the
+same line; if they failed, it says why and stays in BOOT.
+
 Peers: the links are given the link clock (``link_s``: simulated time divided by the
 protocol's ``link_time_scale``, i.e. wall seconds of the link at any ``--speedup``, or
 plain simulated time with ``--link-timeouts sim``), so a telemetry peer expires after
@@ -34,9 +45,14 @@ import sys
 import time
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from autopilot.link.transport import UdpLinks
+from autopilot.link.transport import Message, UdpLinks
 from autopilot.mavlink.vehicle_protocol import BROADCAST, Outgoing, VehicleProtocol
+from autopilot.vehicle.vehicle import SEVERITY_CRITICAL
+
+if TYPE_CHECKING:
+    from autopilot.flight.kernel_readiness import KernelReadiness
 
 DEFAULT_TICK_S = 0.01
 DEFAULT_MAX_CATCHUP_S = 0.25
@@ -64,7 +80,9 @@ class RealtimeLoop:
     def __init__(self, links: UdpLinks, protocol: VehicleProtocol, speedup: float = 1.0, *,
                  tick_s: float = DEFAULT_TICK_S, max_catchup_s: float = DEFAULT_MAX_CATCHUP_S,
                  clock: Callable[[], float] = time.monotonic,
-                 wait: Callable[[tuple[int, ...], float], None] | None = None) -> None:
+                 wait: Callable[[tuple[int, ...], float], None] | None = None,
+                 readiness: KernelReadiness | None = None,
+                 console: Callable[[str], None] | None = None) -> None:
         if not (math.isfinite(speedup) and speedup > 0):
             raise ValueError(f"speedup must be a positive number, got {speedup}")
         self.links = links
@@ -76,6 +94,11 @@ class RealtimeLoop:
         self.clock = clock
         self.wait = wait or _select_wait
         self.stats = LoopStats()
+        self.readiness = readiness
+        self.console = console or _print_line
+        self._boot_reported = False
+        if readiness is not None:
+            self.vehicle.ready = False
         self._wall0: float | None = None
         self._sim0 = 0.0
 
@@ -93,6 +116,8 @@ class RealtimeLoop:
         fds = self.links.filenos()
         while not stop():
             self.run_pass()
+            if self.readiness is not None:
+                self.readiness.start()  # after the first pass (module doc); once
             now = self.clock()
             self.wait(fds, self.next_wake(now) - now)
 
@@ -117,8 +142,44 @@ class RealtimeLoop:
             self._wall0 = self.clock()
             self._sim0 = self.vehicle.t_s
         self.stats.passes += 1
+        self.check_ready()
         self.advance(self.sim_target_s)
         self.receive()
+
+    def check_ready(self) -> None:
+        """Print the readiness worker's lines; leave BOOT once the kernels are ready."""
+        r = self.readiness
+        if r is None:
+            return
+        for line in r.take_lines():
+            self.console(f"autopilot: {line}")
+        said = self.leave_boot()
+        if said:
+            self.console(f"autopilot: {said}")
+
+    def leave_boot(self) -> str:
+        """Leave BOOT if the kernels of the vehicle's controller are ready (STATUSTEXT,
+        STANDBY HEARTBEAT at once); the console line to show ('' if nothing happened).
+        The fleet loop calls this per vehicle and prints each line once."""
+        r = self.readiness
+        if r is None or self._boot_reported:
+            return ""
+        controller = self.vehicle.flight.controller  # changed while booting: that one
+        if r.ready_for(controller):
+            self._boot_reported = True
+            self.vehicle.ready = True
+            seconds = r.seconds_for(controller)
+            self.vehicle.say(f"Kernels ready in {seconds:.1f} s")
+            heartbeat = self.protocol.telemetry.build("HEARTBEAT")
+            if heartbeat is not None:  # STANDBY now, not at the next 1 Hz slot
+                self.send([(BROADCAST, heartbeat)])
+            return f"kernels ready in {seconds:.1f} s"
+        if r.error:
+            self._boot_reported = True
+            self.vehicle.say(f"Kernels failed: {r.error}"[:200], SEVERITY_CRITICAL)
+            return f"kernels failed: {r.error}"
+        r.request(controller)
+        return ""
 
     def advance(self, target_s: float) -> None:
         """Fly to ``target_s`` in stream-sized slices, polling and sending after each."""
@@ -135,17 +196,31 @@ class RealtimeLoop:
             self._sim0 -= behind - limit
             target_s = v.t_s + limit
         k_target = int(math.floor(target_s / dt + 1e-6))
-        slice_k = max(1, int(round(min(MAX_SLICE_S, self.protocol.min_stream_interval_s())
-                                   / dt)))
-        k = int(round(v.t_s / dt))
-        if k >= k_target:
+        if not self.step_slice(k_target):
             self.send(self.protocol.poll(v.t_s))
             return
-        while k < k_target:
-            k = min(k_target, (k // slice_k + 1) * slice_k)  # slices end on stream slots
-            v.step(k * dt)
-            self.stats.slices += 1
-            self.send(self.protocol.poll(v.t_s))
+        while self.step_slice(k_target):
+            pass
+
+    def slice_k(self) -> int:
+        """Control periods per slice: the fastest stream's interval, at most MAX_SLICE_S."""
+        dt = self.vehicle.flight.dt_s
+        return max(1, int(round(min(MAX_SLICE_S, self.protocol.min_stream_interval_s()) / dt)))
+
+    def step_slice(self, k_target: int) -> bool:
+        """Fly one slice towards control period ``k_target`` (ending on a stream slot),
+        then poll and send; False (and nothing done) if the vehicle is already there."""
+        v = self.vehicle
+        dt = v.flight.dt_s
+        k = int(round(v.t_s / dt))
+        if k >= k_target:
+            return False
+        slice_k = self.slice_k()
+        k = min(k_target, (k // slice_k + 1) * slice_k)  # slices end on stream slots
+        v.step(k * dt)
+        self.stats.slices += 1
+        self.send(self.protocol.poll(v.t_s))
+        return True
 
     def link_s(self) -> float:
         """The link clock (s): simulated time / the protocol's ``link_time_scale``."""
@@ -158,14 +233,19 @@ class RealtimeLoop:
         stderr and dropped: one bad message must not stop the vehicle.
         """
         for peer, msg in self.links.receive(self.link_s()):
-            self.stats.received += 1
-            try:
-                self.send(self.protocol.handle(msg, self.vehicle.t_s, peer,
-                                               self.links.trusted(msg)), requester=peer)
-            except Exception as exc:  # noqa: BLE001  (a server loop keeps serving)
-                self.stats.handler_errors += 1
-                print(f"autopilot: dropped {msg.get_type()} from {peer}: {exc!r}",
-                      file=sys.stderr, flush=True)
+            self.deliver(peer, msg, self.links.trusted(msg))
+
+    def deliver(self, peer: Hashable, msg: Message, trusted: bool) -> None:
+        """Hand one message from ``peer`` to the protocol and send the replies on the
+        peer's link (the fleet loop routes messages of another vehicle's link here)."""
+        self.stats.received += 1
+        try:
+            self.send(self.protocol.handle(msg, self.vehicle.t_s, peer, trusted),
+                      requester=peer)
+        except Exception as exc:  # noqa: BLE001  (a server loop keeps serving)
+            self.stats.handler_errors += 1
+            print(f"autopilot: dropped {msg.get_type()} from {peer}: {exc!r}",
+                  file=sys.stderr, flush=True)
 
     def send(self, out: Outgoing, requester: Hashable | None = None) -> None:
         """Send each (destination, message): BROADCAST to every telemetry peer (and to
@@ -178,6 +258,10 @@ class RealtimeLoop:
                     self.stats.sent += int(self.links.send(dest, msg))
                 except KeyError:
                     pass  # a peer we never heard from: nothing to answer
+
+
+def _print_line(line: str) -> None:
+    print(line, flush=True)
 
 
 def _select_wait(fds: tuple[int, ...], timeout_s: float) -> None:

@@ -58,7 +58,8 @@ class Flight:
             raise ValueError(f"unknown plant '{self.plant}' (paper or full)")
         self._ctrl_type = registry.spec(self.controller).ctrl_type
         for name in registry.names():
-            self.gains.setdefault(name, default_gains(name))
+            if name not in self.gains:  # (setdefault would read the file every time)
+                self.gains[name] = default_gains(name)
         self.plant_kind = PLANT_NAMES[self.plant]
         self.pp = pack_plant_params(self.params)
         self.cs = pack_control_settings(self.params, self.settings, self.plant)

@@ -3,6 +3,14 @@
 The navigator hands out reference segments; the flight runs them in numba chunks as
 long as the segment allows (motion phases) or in short slices while waiting to arrive or
 land.  The result holds the time series and the metrics of ``autopilot fly``.
+
+A mission with a geofence flies it enforced (FENCE_ENABLE 1 and ArduCopter's other FENCE_*
+defaults unless ``fence_settings`` says otherwise): the position is checked after every
+chunk (chunks of at most ``FENCE_CHUNK_S``) with ``autopilot.mission.areas.breaches``, the
+check the vehicle makes, and a new breach is recorded (``fence_breaches``, ArduPilot's
+text) and answered with FENCE_ACTION's recovery: an RTL to the nearest rally point or home
+(RALLY_* rule, as the vehicle) or a landing.  The mission's own RTL items go to the rally
+points too.
 """
 
 from __future__ import annotations
@@ -31,8 +39,21 @@ from autopilot.flight.stepping import (  # noqa: F401  (constants re-exported fo
     advance_chunk,
 )
 from autopilot.metrics.tracking import tracking_metrics
+from autopilot.mission.areas import (
+    ACTION_LAND,
+    ACTION_RTL,
+    FenceSettings,
+    RallySettings,
+    breach_text,
+    breaches,
+    rtl_item,
+    with_rtl,
+)
 from autopilot.mission.flight_time import default_time_limit
 from autopilot.mission.model import Land, Mission, ReturnToLaunch
+
+FENCE_CHUNK_S = 0.5
+"""Longest chunk (s) between two fence checks (the vehicle's ``MAX_CHUNK_S``)."""
 
 
 @dataclass
@@ -45,6 +66,7 @@ class FlightRecord:
     events: list[NavEvent] = field(default_factory=list)
     completed: bool = False
     reason: str = ""
+    fence_breaches: list[tuple[float, str]] = field(default_factory=list)
 
     def errors(self) -> np.ndarray:
         """Per-channel absolute errors (n, 6): x, y, z (m), roll, pitch, yaw (rad).
@@ -73,9 +95,17 @@ def needs_landing(mission: Mission) -> bool:
 
 
 def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | None = None,
-                max_time_s: float | None = None) -> FlightRecord:
-    """Fly ``mission`` from the flight's present state until done, landed or out of time."""
-    nav = Navigator(mission, nav_settings or NavSettings())
+                max_time_s: float | None = None, fence_settings: FenceSettings | None = None,
+                rally_settings: RallySettings | None = None) -> FlightRecord:
+    """Fly ``mission`` from the flight's present state until done, landed or out of time
+    (with its fence enforced and its rally points used, see the module docstring)."""
+    nav_settings = nav_settings or NavSettings()
+    fs = fence_settings or FenceSettings(enable=1 if mission.fence is not None else 0)
+    rtl = rtl_item(mission.rally, rally_settings or RallySettings(), fs)
+    mission = with_rtl(mission, rtl)
+    watch = fs.enable != 0
+    breached = 0
+    nav = Navigator(mission, nav_settings)
     if max_time_s is None:
         max_time_s = default_time_limit(mission)
     dt = flight.dt_s
@@ -84,12 +114,14 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
     refs: list[np.ndarray] = []
     times: list[np.ndarray] = []
     reason = "time limit"
+    fence_breaches: list[tuple[float, str]] = []
     t_end = flight.t_s + max_time_s
     while flight.t_s < t_end - 0.5 * dt:
         if nav.done:
             reason = "done"
             break
-        chunk = advance_chunk(nav, flight, t_end)
+        chunk = advance_chunk(nav, flight, t_end,
+                              max_chunk_s=FENCE_CHUNK_S if watch else MAX_CHUNK_S)
         logs.append(chunk.result.log)
         refs.append(chunk.ref)
         times.append(chunk.t_s)
@@ -97,10 +129,27 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
             reason = "diverged"
             break
         events += chunk.events
+        if watch and not chunk.landed:
+            n, e, d = (float(v) for v in flight.pos_ned)
+            now = breaches(n, e, -d, mission.fence, fs, breached)
+            new, breached = now & ~breached, now
+            if new and not nav.landing:
+                text = f"{breach_text(new)} breached"
+                recovery = {ACTION_RTL: rtl, ACTION_LAND: Land()}.get(fs.recovery)
+                if recovery is not None and nav.mission.name != "fence recovery":
+                    nav = Navigator(Mission("fence recovery", (recovery,),
+                                            speed_m_s=mission.speed_m_s,
+                                            acceptance_radius_m=mission.acceptance_radius_m),
+                                    nav_settings)
+                    events += nav.start(flight.t_s, flight.pos_ned, flight.euler_rad[2])
+                    text += ": " + ("RTL" if recovery is rtl else "LAND")
+                fence_breaches.append((flight.t_s, text))
     rec = FlightRecord(t_s=np.concatenate(times) if times else np.zeros(0),
                        log=np.concatenate(logs) if logs else np.zeros((0, LOG_SIZE)),
                        ref=np.concatenate(refs) if refs else np.zeros((0, REF_SIZE)),
-                       events=events)
-    rec.completed = nav.done and (nav.landed_at_end or not needs_landing(mission))
-    rec.reason = reason
+                       events=events, fence_breaches=fence_breaches)
+    recovered = nav.mission.name == "fence recovery"
+    rec.completed = (nav.done and not recovered
+                     and (nav.landed_at_end or not needs_landing(mission)))
+    rec.reason = f"fence breach ({fence_breaches[0][1]})" if recovered else reason
     return rec

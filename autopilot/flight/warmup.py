@@ -7,23 +7,32 @@ calls, and ``batch``, the swarm ITAE kernel of the tuner and the step tests.  Ea
 module calls each once with a few control periods, so the next process (or the next
 call here) only loads it.
 
-    python -m autopilot.flight.warmup [--reverse]
+    python -m autopilot.flight.warmup [--reverse] [--plant P] [--kind K] [--skip P:C:K]
+                                      [--only P:C:K] [--nice N]
 
-compiles all twelve, printing the seconds each took; ``--reverse`` goes from the last
-combination to the first (the test suite starts one so while it works from the first).
+compiles all twelve (or those of one plant and/or kind, or just the ``--only`` ones,
+less the ``--skip``ped ones),
+printing the seconds each took and whether it was compiled or loaded from the cache
+(``entry_line``, which the vehicle prints too); ``--reverse`` goes from the last
+combination to the first (the test suite starts one so while it works from the first);
+``--nice`` lowers its priority (the vehicle's background warm-up uses it).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from autopilot.control import registry
 from autopilot.control.layout import REF_SIZE
+from autopilot.flight import closed_loop
 from autopilot.flight.closed_loop import batch_itae
 from autopilot.flight.flight import Flight
 from sim.layout import PLANT_NAMES
@@ -57,20 +66,70 @@ def compile_entry(plant: str, controller: str, kind: str) -> float:
     return time.perf_counter() - t0
 
 
+def _dispatcher(plant: str, controller: str, kind: str) -> Any:
+    return closed_loop._entries(PLANT_NAMES[plant], registry.spec(controller).ctrl_type)[
+        KINDS.index(kind)]
+
+
+def entry_loaded(plant: str, controller: str, kind: str) -> bool:
+    """True if this process loaded the entry from the disk cache (False: it compiled it,
+    or has not called it yet)."""
+    return sum(_dispatcher(plant, controller, kind).stats.cache_hits.values()) > 0
+
+
+def entry_cached(plant: str, controller: str, kind: str) -> bool:
+    """True if the disk cache has an index for the entry (numba's ``NAME-LINE.pyXY.nbi``
+    in the dispatcher's cache folder): a call will most likely load, not compile."""
+    dispatcher = _dispatcher(plant, controller, kind)
+    folder = Path(dispatcher.stats.cache_path)
+    return any(folder.glob(f"*{dispatcher.py_func.__qualname__}-*.nbi"))
+
+
+def entry_line(plant: str, controller: str, kind: str, seconds: float) -> str:
+    """One line about one entry: ``run   paper pid    14.2 s compiled``."""
+    how = "loaded" if entry_loaded(plant, controller, kind) else "compiled"
+    return f"{kind:5s} {plant:5s} {controller:5s} {seconds:6.1f} s {how}"
+
+
+def parse_entry(text: str) -> tuple[str, str, str]:
+    """``PLANT:CONTROLLER:KIND`` as a tuple; ValueError if any part is unknown."""
+    parts = tuple(text.split(":"))
+    if (len(parts) != 3 or parts[0] not in PLANT_NAMES or parts[1] not in registry.names()
+            or parts[2] not in KINDS):
+        raise ValueError(f"want PLANT:CONTROLLER:KIND ({'/'.join(PLANT_NAMES)}, "
+                         f"{'/'.join(registry.names())}, {'/'.join(KINDS)}), got {text!r}")
+    return parts  # type: ignore[return-value]
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Compile every entry, one line per entry on stdout."""
+    """Compile the chosen entries, one line per entry on stdout."""
     p = argparse.ArgumentParser(prog="python -m autopilot.flight.warmup",
                                 description="Compile the closed-loop kernels into the cache.")
     p.add_argument("--reverse", action="store_true", help="last combination first")
+    p.add_argument("--plant", choices=tuple(PLANT_NAMES), help="only this plant's entries")
+    p.add_argument("--kind", choices=KINDS, help="only entries of this kind")
+    p.add_argument("--skip", action="append", default=[], metavar="PLANT:CONTROLLER:KIND",
+                   help="leave this entry out (repeatable)")
+    p.add_argument("--only", action="append", default=[], metavar="PLANT:CONTROLLER:KIND",
+                   help="just this entry (repeatable)")
+    p.add_argument("--nice", type=int, default=0, help="lower the priority by N first")
     args = p.parse_args(argv)
-    order = list(entries())
+    try:
+        skip = {parse_entry(s) for s in args.skip}
+        only = {parse_entry(s) for s in args.only}
+    except ValueError as exc:
+        p.error(str(exc))
+    if args.nice > 0:
+        os.nice(args.nice)
+    order = [e for e in entries() if e not in skip and args.plant in (None, e[0])
+             and args.kind in (None, e[2]) and (not only or e in only)]
     if args.reverse:
         order.reverse()
     total = 0.0
     for plant, controller, kind in order:
         s = compile_entry(plant, controller, kind)
         total += s
-        print(f"{kind:5s} {plant:5s} {controller:5s} {s:6.1f} s", flush=True)
+        print(entry_line(plant, controller, kind, s), flush=True)
     print(f"all {len(order)} entries: {total:.1f} s", flush=True)
     return 0
 

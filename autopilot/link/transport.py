@@ -18,8 +18,14 @@ Silence is measured on the clock ``receive(now_s)`` is given, in link seconds (t
 vehicle's real-time loop passes its link clock: simulated time / speedup, i.e. wall
 seconds, unless ``--link-timeouts sim``); without ``now_s``, ``link_clock()``
 (monotonic wall seconds by default).  Each peer has its own pymavlink ``MAVLink``
-object, used both to parse what it sends (per-peer stream state) and to encode what we
-send it (per-peer sequence numbers). Each UDP datagram is parsed on its own: a
+object, used both to parse what it sends (per-peer stream state) and to number what we
+send it: sequence numbers are per peer, so each sees a gapless seq whatever the others
+were sent (direct replies included), as from a link of its own; ArduPilot numbers per
+channel, and every peer here is one.  Sending packs a message once
+(``autopilot.link.framing``: the bytes ``msg.pack(mav)`` would make, at a fraction of
+the cost) and frames it once per distinct seq: the udpout endpoints that got the same
+broadcasts share one packet; signed, each peer's packet is signed on its own (its own
+timestamp).  Each UDP datagram is parsed on its own: a
 truncated packet at the end of a datagram is a parse error, never glued to the next
 datagram.
 
@@ -57,6 +63,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.link.endpoints import Address, Endpoint, parse_endpoint, resolve, source_ip
+from autopilot.link.framing import frame, payload_of, record_packed, trim
 from autopilot.link.peers import PeerPolicy, PeerTable
 
 __all__ = ["Address", "Endpoint", "LinkStats", "Message", "Peer", "PeerPolicy", "UdpLinks",
@@ -142,6 +149,7 @@ class UdpLinks:
             self._signing = signing
         self._socks: list[socket.socket] = []
         self._table: PeerTable[mavlink2.MAVLink] = PeerTable(peer_policy)
+        self._targets: list[tuple[Peer, mavlink2.MAVLink]] | None = None  # broadcast's
         self._refusal_logged = False
         self._good_stamps: dict[tuple[int, int, int], int] = {}  # stream -> last good
         self._closed = False
@@ -172,6 +180,7 @@ class UdpLinks:
             local = source_ip(addr, endpoint.url)  # that interface only, not 0.0.0.0
         sock.bind((local, 0))
         self._table.add_fixed((index, addr), self._new_mav())
+        self._targets = None
 
     def _new_mav(self) -> mavlink2.MAVLink:
         mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
@@ -226,7 +235,10 @@ class UdpLinks:
         """
         self._check_open()
         now = self._link_clock() if now_s is None else now_s
-        self.stats.expired += len(self._table.expire(now))
+        gone = self._table.expire(now)
+        if gone:
+            self.stats.expired += len(gone)
+            self._targets = None
         out: list[tuple[Peer, Message]] = []
         for index, sock in enumerate(self._socks):
             for _ in range(self._max_datagrams):
@@ -270,6 +282,8 @@ class UdpLinks:
                                       trusted=self.trusted(msg))
             if heard == "refused":
                 self._refused(peer)
+            elif heard == "new peer":
+                self._targets = None
         self.stats.messages_received += len(good)
         return good
 
@@ -335,35 +349,82 @@ class UdpLinks:
         mav = self._table.get(peer)
         if mav is None:
             raise KeyError(f"unknown peer {peer}")
-        if self._signing is not None:
-            self._signing.timestamp = max(self._signing.timestamp, self._signing_now())
-        buf = msg.pack(mav)
-        mav.seq = (mav.seq + 1) % 256
-        try:
-            self._socks[peer[0]].sendto(buf, peer[1])
-        except OSError:  # full buffer, unreachable, refused: UDP drops, so do we
-            self.stats.send_errors += 1
-            return False
-        self.stats.messages_sent += 1
-        self.stats.bytes_sent += len(buf)
-        return True
+        return self._send_to([(peer, mav)], msg) == 1
 
     def broadcast(self, msg: Message, also: Peer | None = None) -> int:
         """Send ``msg`` once to every telemetry address, and to ``also`` (a requester) if
         it is not among them and still known; returns how many got it.
 
         If one remote address is known on several sockets, the first-known peer is used.
+        The message is packed once (see ``_send_to``), not once per peer.
         """
         self._check_open()
+        targets = self._targets
+        if targets is None:
+            targets = self._targets = self._telemetry_targets()
+        if also is not None and all(also[1] != peer[1] for peer, _ in targets):
+            mav = self._table.get(also)
+            if mav is not None:
+                targets = [*targets, (also, mav)]
+        return self._send_to(targets, msg) if targets else 0
+
+    def _telemetry_targets(self) -> list[tuple[Peer, mavlink2.MAVLink]]:
+        """Who ``broadcast`` sends to: one peer per remote address, the first known.
+        Kept until the table changes (an endpoint opened, a new peer, an expiry)."""
         seen: set[Address] = set()
-        sent = 0
-        for peer, _ in self._table.telemetry():
-            if peer[1] in seen:
+        targets: list[tuple[Peer, mavlink2.MAVLink]] = []
+        for peer, mav in self._table.telemetry():
+            if peer[1] not in seen:
+                seen.add(peer[1])
+                targets.append((peer, mav))  # type: ignore[arg-type]
+        return targets
+
+    def _send_to(self, targets: list[tuple[Peer, mavlink2.MAVLink]], msg: Message) -> int:
+        """Pack ``msg`` and send it to each target; returns how many datagrams went out.
+
+        The payload is made once (``framing.payload_of``).  Sequence numbers stay per
+        peer (each peer sees a gapless seq, as from a pymavlink link of its own): peers
+        whose seq is the same share one packet; with signing each peer's packet is
+        signed on its own (its own timestamp, as before).  The bytes are those of
+        ``msg.pack(mav)`` with the peer's encoder; the message is left as pymavlink's
+        ``pack`` leaves it (``get_msgbuf()`` the last packet sent).
+        """
+        msg_id, crc_extra, payload = payload_of(msg)
+        payload = trim(payload)
+        signing = self._signing
+        if signing is not None:
+            signing.timestamp = max(signing.timestamp, self._signing_now())
+        sysid, compid, socks = self.sysid, self.compid, self._socks
+        last_seq, buf = -1, b""
+        packets: dict[int, bytes] | None = None  # more than one seq among the targets
+        sent = sent_bytes = 0
+        for peer, mav in targets:
+            seq = mav.seq
+            if signing is not None:
+                buf = frame(msg_id, crc_extra, payload, seq, sysid, compid, signing)
+            elif seq != last_seq:
+                if last_seq >= 0:
+                    if packets is None:
+                        packets = {last_seq: buf}
+                    buf = packets.get(seq) or b""
+                if not buf:
+                    buf = frame(msg_id, crc_extra, payload, seq, sysid, compid)
+                    if packets is not None:
+                        packets[seq] = buf
+                last_seq = seq
+            mav.seq = (seq + 1) & 0xFF
+            try:
+                socks[peer[0]].sendto(buf, peer[1])
+            except OSError:  # full buffer, unreachable, refused: UDP drops, so do we
+                self.stats.send_errors += 1
                 continue
-            seen.add(peer[1])
-            sent += self.send(peer, msg)
-        if also is not None and also[1] not in seen and self._table.get(also) is not None:
-            sent += self.send(also, msg)
+            sent += 1
+            sent_bytes += len(buf)
+        stats = self.stats
+        stats.messages_sent += sent
+        stats.bytes_sent += sent_bytes
+        if buf:
+            record_packed(msg, buf)
         return sent
 
     # ---- lifetime ------------------------------------------------------------------

@@ -51,7 +51,7 @@ STATE_COMMANDS = frozenset({
     CMD.MAV_CMD_COMPONENT_ARM_DISARM, CMD.MAV_CMD_NAV_TAKEOFF, CMD.MAV_CMD_NAV_LAND,
     CMD.MAV_CMD_NAV_RETURN_TO_LAUNCH, CMD.MAV_CMD_MISSION_START, CMD.MAV_CMD_DO_SET_MODE,
     CMD.MAV_CMD_DO_REPOSITION, CMD.MAV_CMD_SET_MESSAGE_INTERVAL,
-    CMD.MAV_CMD_DO_SET_MISSION_CURRENT,
+    CMD.MAV_CMD_DO_SET_MISSION_CURRENT, CMD.MAV_CMD_DO_SET_SERVO,
 })
 
 
@@ -141,6 +141,7 @@ class CommandHandler:
             CMD.MAV_CMD_GET_HOME_POSITION: self._home,
             CMD.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
             CMD.MAV_CMD_DO_SEND_BANNER: self._banner,
+            CMD.MAV_CMD_DO_SET_SERVO: self._set_servo,
         }
 
     @property
@@ -213,6 +214,12 @@ class CommandHandler:
         if math.isfinite(first) and first > 0:
             seq = _whole(first, "param1 (first item)", 0, 65535)
         return self._result(self.mission.start(now_s, seq))
+
+    def _set_servo(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
+        """MAV_CMD_DO_SET_SERVO: param1 output (1..16), param2 PWM (us)."""
+        channel = _whole(cmd.p[0], "param1 (servo output)", 1, 16)
+        pwm = _whole(cmd.p[1], "param2 (PWM)", 0, 65535)
+        return self._result(self.vehicle.set_servo(channel, pwm, now_s))
 
     def _set_mode(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
         base = _whole(cmd.p[0], "param1 (base mode)", 0, 255)

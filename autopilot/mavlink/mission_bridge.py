@@ -10,6 +10,10 @@ those relate to MAVLink mission items:
   and DO_CHANGE_SPEED "no change" items are placeholder steps, flown as nothing but
   reported reached when the mission passes them.  A plan without a leading speed or a
   waypoint acceptance radius takes the vehicle's settings (WPNAV_SPEED, WPNAV_RADIUS).
+- DO_JUMP targets are decoded to plan items (``codec``); the vehicle's navigator follows
+  jumps as it flies, so MISSION_CURRENT goes back to the target's seq and the items from
+  there are reported reached again (a repeat of -1 loops until the mission is moved on).
+  Payload commands (camera, gimbal, servo, relay) are plan steps that fly nothing.
 - ``SeqMap`` numbers the steps: step ``i`` is seq ``i + first_seq`` (``first_seq`` 1
   with a home item, else 0, as MAVSDK sends its first waypoint at seq 0).
 - ``MissionBridge`` loads a committed upload into the vehicle and answers in seqs:

@@ -38,6 +38,9 @@ class ParamSpec:
 
     Supported types: REAL32 and the 8/16/32-bit integer types (values limited to
     |v| <= 2**24 by C-cast encoding). Units belong in ``description``.
+    ``same_as`` names another parameter this one always equals (two names of one
+    setting, e.g. ArduPilot's SYSID_THISMAV and its newer MAV_SYSID): the server stores
+    a change of either under both and broadcasts both (``param_server``).
     """
 
     name: str
@@ -46,8 +49,11 @@ class ParamSpec:
     minimum: float
     maximum: float
     description: str = ""
+    same_as: str = ""
 
     def __post_init__(self) -> None:
+        if self.same_as == self.name:
+            raise ValueError(f"{self.name}: same_as names the parameter itself")
         if not self.name or len(self.name) > NAME_MAX_CHARS:
             raise ValueError(f"parameter name {self.name!r} must be 1..16 characters")
         if not self.name.isascii() or not self.name.isprintable() or " " in self.name:

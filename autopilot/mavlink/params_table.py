@@ -9,6 +9,11 @@ skips the pre-arm checks; timeouts are in seconds.  Gains are named
 e.g. ``PID_X_KP``, ``IBSM_ROLL_LAM``) with ``<CH>`` one of X, Y, Z, ROLL, PITCH, YAW;
 ``CTRL_TYPE`` takes the registry's numbers.
 
+ArduPilot-compatible groups live in their own modules: ``params_shaping`` (ATC_*,
+PSC_LEASH_*: the control settings array), ``params_battery`` (BATT_*: the battery
+model), ``params_ardupilot`` (what QGroundControl's setup pages read: RC, compass, INS,
+frame, flight modes, throttle failsafe, SYSID_THISMAV / MAV_SYSID) and ``params_fence``.
+
 ``param_specs`` builds the table with the vehicle's starting values as defaults;
 ``apply_param`` carries one change into the vehicle (the ParamServer's ``on_change``).
 """
@@ -22,9 +27,11 @@ from dataclasses import replace
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.control import registry
-from autopilot.control.gains import Gains
+from autopilot.control.gains import ControlSettings, Gains
 from autopilot.control.layout import CHANNELS
+from autopilot.mavlink import params_ardupilot, params_battery, params_shaping
 from autopilot.mavlink.param_server import ParamSpec
+from autopilot.mavlink.params_fence import apply_fence_param, fence_param_specs
 from autopilot.vehicle.vehicle import Vehicle, VehicleSettings
 
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
@@ -39,6 +46,7 @@ SETTING_PARAMS: Mapping[str, tuple[str, float]] = {
     "WPNAV_SPEED_UP": ("climb_speed_m_s", 0.01),
     "LAND_SPEED": ("descent_speed_m_s", 0.01),
     "RTL_ALT": ("rtl_alt_m", 0.01),
+    "RTL_LOIT_TIME": ("rtl_loiter_s", 0.001),
     "FS_GCS_ENABLE": ("fs_gcs_enable", 1.0),
     "FS_GCS_TIMEOUT": ("fs_gcs_timeout_s", 1.0),
     "DISARM_DELAY": ("disarm_delay_s", 1.0),
@@ -64,8 +72,10 @@ def gain_names() -> dict[str, tuple[str, str, str]]:
 
 def param_specs(gains: Mapping[str, Gains], controller: str,
                 settings: VehicleSettings | None = None, wind_m_s: float = 0.0,
-                wind_from_deg: float = 0.0) -> tuple[ParamSpec, ...]:
-    """The whole table; defaults are the given starting gains, controller and settings."""
+                wind_from_deg: float = 0.0, sysid: int = 1,
+                control: ControlSettings | None = None) -> tuple[ParamSpec, ...]:
+    """The whole table; defaults are the given starting gains, controller and settings
+    (``control``: the flight's control settings; ``sysid``: the running system id)."""
     s = settings or VehicleSettings()
     specs: list[ParamSpec] = [
         ParamSpec(CTRL_TYPE, INT8, float(registry.spec(controller).ctrl_type), 0,
@@ -92,6 +102,8 @@ def param_specs(gains: Mapping[str, Gains], controller: str,
         setting("WPNAV_SPEED_UP", REAL32, 10.0, 1000.0, "climb speed (takeoff, RTL), cm/s"),
         setting("LAND_SPEED", REAL32, 10.0, 200.0, "landing descent speed, cm/s"),
         setting("RTL_ALT", REAL32, 100.0, 10000.0, "lowest altitude for RTL's return, cm"),
+        setting("RTL_LOIT_TIME", INT32, 0, 60000,
+                "RTL's hold above its destination before the descent, ms"),
         setting("FS_GCS_ENABLE", INT8, 0, 6,
                 "GCS heartbeat failsafe in GUIDED: 0 off, 4/5 LAND, other RTL"),
         setting("FS_GCS_TIMEOUT", REAL32, 1.0, 120.0,
@@ -107,6 +119,9 @@ def param_specs(gains: Mapping[str, Gains], controller: str,
         ParamSpec(WIND_DIR, REAL32, float(f"{wind_from_deg % 360.0:.6g}"), 0.0, 360.0,
                   "direction the simulated wind blows from, deg (0 north)"),
     ]
+    specs += fence_param_specs()
+    specs += (params_shaping.specs(control) + params_battery.specs(s.battery)
+              + params_ardupilot.specs(sysid))
     return tuple(specs)
 
 
@@ -137,6 +152,11 @@ def apply_param(vehicle: Vehicle, name: str, value: float, values: Mapping[str, 
         speed = value if name == WIND_SPEED else values.get(WIND_SPEED, 0.0)
         direction = value if name == WIND_DIR else values.get(WIND_DIR, 0.0)
         vehicle.set_wind(float(speed), float(direction))
+        return
+    if apply_fence_param(vehicle, name, value):
+        return
+    if any(m.apply(vehicle, name, value)
+           for m in (params_shaping, params_battery, params_ardupilot)):
         return
     raise ValueError(f"unknown parameter {name}")
 

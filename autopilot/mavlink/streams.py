@@ -45,6 +45,7 @@ DEFAULT_STREAM_HZ: Mapping[str, float] = MappingProxyType(
         "EKF_STATUS_REPORT": 4.0,
         "VIBRATION": 4.0,
         "RC_CHANNELS": 4.0,
+        "FENCE_STATUS": 1.0,
     }
 )
 
@@ -85,8 +86,9 @@ class StreamScheduler:
                 raise ValueError(f"{name}: rate must be finite and >= 0 Hz, got {hz}")
             self._default_s[name] = 1.0 / hz if hz > 0 else None
         self._interval_s: dict[str, float | None] = dict(self._default_s)
-        self._anchor_s: dict[str, float] = {}
-        self._count: dict[str, int] = {}
+        # per enabled stream once anchored: (anchor s, slot count k, next slot s)
+        self._slots: dict[str, tuple[float, int, float]] = {}
+        self._min_interval_s: float | None = None  # min_interval_s, until a rate changes
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -100,21 +102,22 @@ class StreamScheduler:
     def due(self, now_s: float) -> list[str]:
         """Names of enabled streams due at ``now_s`` (each at most once per call)."""
         out: list[str] = []
+        slots_of = self._slots
+        late = now_s + _EPS_S
         for name, interval in self._interval_s.items():
             if interval is None:
                 continue
-            anchor = self._anchor_s.get(name)
-            if anchor is None or now_s < anchor:  # first call, or the clock went back
-                self._anchor_s[name] = now_s
-                self._count[name] = 1
+            slot = slots_of.get(name)
+            if slot is None or now_s < slot[0]:  # first call, or the clock went back
+                slots_of[name] = (now_s, 1, now_s + 1 * interval)
                 out.append(name)
                 continue
-            k = self._count[name]
-            if now_s + _EPS_S >= anchor + k * interval:
+            anchor, k, next_s = slot  # next_s is anchor + k * interval
+            if late >= next_s:
                 out.append(name)
                 # next slot strictly after now_s, keeping the phase
-                slots = math.floor((now_s + _EPS_S - anchor) / interval)
-                self._count[name] = max(k + 1, slots + 1)
+                k = max(k + 1, math.floor((late - anchor) / interval) + 1)
+                slots_of[name] = (anchor, k, anchor + k * interval)
         return out
 
     def set_interval(self, name: str, interval_us: float) -> bool:
@@ -134,9 +137,22 @@ class StreamScheduler:
         else:
             return False
         self._interval_s[name] = new
-        self._anchor_s.pop(name, None)
-        self._count.pop(name, None)
+        self._slots.pop(name, None)
+        self._min_interval_s = None
         return True
+
+    def min_interval_s(self) -> float:
+        """Shortest interval (s) of any enabled stream, in the whole microseconds that
+        ``interval_us`` reports (inf if none); kept until a rate changes (the real-time
+        loop asks several times a pass)."""
+        if self._min_interval_s is None:
+            best = math.inf
+            for name in self._default_s:
+                us = self.interval_us(name)
+                if us > 0:
+                    best = min(best, us * 1e-6)
+            self._min_interval_s = best
+        return self._min_interval_s
 
     def set_interval_by_id(self, msg_id: int, interval_us: float) -> bool:
         """``set_interval`` by MAVLink message id (False for an unknown id)."""

@@ -6,8 +6,14 @@ vehicle's simulated time since start; SYSTEM_TIME's UNIX time is ``unix_start_s`
 simulated time.  Global positions come from the local position and home
 (``autopilot.mission.geo``).  SERVO_OUTPUT_RAW follows ArduPilot's tri frame: outputs 1, 2 and 4
 are the front-right, front-left and tail motors (PWM 1000 + 1000 * speed / max speed),
-output 7 the tail servo (1500 +/- 500 over the servo's range).  The battery is a simple
-3S 5000 mAh model whose current follows thrust.
+output 7 the tail servo (1500 +/- 500 over the servo's range); the other outputs are
+0 until a mission's DO_SET_SERVO sets them (``vehicle.servo_pwm``).  The battery is a simple
+3S model whose current follows thrust; its capacity and low/critical thresholds are the
+BATT_* parameters (``Battery``, ``params_battery``).
+
+While the vehicle boots (``vehicle.ready`` False: its flight kernels load), HEARTBEAT
+says ``MAV_STATE_BOOT``, EKF_STATUS_REPORT has only ``EKF_UNINITIALIZED`` set and
+LOCAL_POSITION_NED is not sent (ArduPilot sends none before its EKF has an origin).
 
 Messages of ArduPilot's that scripts and ground stations wait for:
 - EKF_STATUS_REPORT: a healthy EKF, as ArduPilot's autotest waits for (flags 831: attitude,
@@ -20,6 +26,8 @@ Messages of ArduPilot's that scripts and ground stations wait for:
 - VIBRATION (m/s/s): a small sensor-noise floor, more with the motors running, growing
   with thrust in flight; no clipping.
 - PROTOCOL_VERSION (on request): MAVLink 2.0, 1.0 to 2.0 supported, hashes unknown (0).
+- FENCE_STATUS: only while FENCE_ENABLE is 1 (as ArduPilot's GCS_Fence), from the
+  vehicle's ``FenceMonitor``; a boundary breach wins over an altitude one in breach_type.
 """
 
 from __future__ import annotations
@@ -33,7 +41,9 @@ from autopilot.mavlink.extra_messages import ProtocolVersionMessage
 from autopilot.mavlink.mission_bridge import MissionBridge
 from autopilot.mission.geo import deg_to_e7, local_to_global
 from autopilot.mission.model import Home
-from autopilot.vehicle.vehicle import MissionState, Mode, Vehicle
+from autopilot.vehicle.modes import MISSION_MODES
+from autopilot.vehicle.settings import BatterySettings
+from autopilot.vehicle.vehicle import MissionState, Vehicle
 from sim.params import P_SERVO_LIM, P_WMAX
 
 Message = mavlink2.MAVLink_message
@@ -67,7 +77,9 @@ CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                 | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
                 | mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
 UINT16_MAX = 65535
 INT16_MAX = 32767
 
@@ -94,7 +106,7 @@ VIBE_HOVER_M_S2 = (1.5, 1.5, 2.5)
 
 MAVLINK_VERSION, MAVLINK_MIN_VERSION, MAVLINK_MAX_VERSION = 200, 100, 200
 
-BATTERY_CAPACITY_MAH = 5000.0
+BATTERY_CAPACITY_MAH = BatterySettings().capacity_mah  # the default BATT_CAPACITY
 BATTERY_CELLS = 3
 CELL_FULL_V, CELL_EMPTY_V = 4.2, 3.5
 HOVER_CURRENT_A, IDLE_CURRENT_A, BASE_CURRENT_A = 8.0, 1.0, 0.3
@@ -102,9 +114,15 @@ SAG_OHM = 0.015
 
 
 class Battery:
-    """Charge used by a current that follows thrust, integrated on simulated time."""
+    """Charge used by a current that follows thrust, integrated on simulated time.
 
-    def __init__(self) -> None:
+    The pack's capacity and warning thresholds are the vehicle's
+    ``settings.battery`` (the BATT_* parameters, ``params_battery``), read when asked, so
+    a BATT_CAPACITY change rescales the remaining charge at once.
+    """
+
+    def __init__(self, vehicle: Vehicle | None = None) -> None:
+        self._vehicle = vehicle
         self.consumed_mah = 0.0
         self.current_a = BASE_CURRENT_A
         self._t_s: float | None = None
@@ -122,9 +140,26 @@ class Battery:
             self.current_a = IDLE_CURRENT_A if vehicle.armed else BASE_CURRENT_A
 
     @property
+    def settings(self) -> BatterySettings:
+        """The pack and its thresholds (the vehicle's, or the defaults without one)."""
+        return BatterySettings() if self._vehicle is None else self._vehicle.settings.battery
+
+    @property
     def remaining(self) -> float:
         """State of charge, 0..1."""
-        return min(max(1.0 - self.consumed_mah / BATTERY_CAPACITY_MAH, 0.0), 1.0)
+        capacity = self.settings.capacity_mah
+        return min(max(1.0 - self.consumed_mah / capacity, 0.0), 1.0)
+
+    @property
+    def charge_state(self) -> int:
+        """MAV_BATTERY_CHARGE_STATE: CRITICAL or LOW past a BATT_* threshold, else OK."""
+        b, volts = self.settings, self.voltage_v
+        left = b.capacity_mah - self.consumed_mah
+        if (0 < volts < b.crt_volt_v) or (b.crt_mah > 0 and left < b.crt_mah):
+            return mavlink2.MAV_BATTERY_CHARGE_STATE_CRITICAL
+        if (0 < volts < b.low_volt_v) or (b.low_mah > 0 and left < b.low_mah):
+            return mavlink2.MAV_BATTERY_CHARGE_STATE_LOW
+        return mavlink2.MAV_BATTERY_CHARGE_STATE_OK
 
     @property
     def voltage_v(self) -> float:
@@ -159,7 +194,9 @@ class Telemetry:
         self.mission = mission or MissionBridge(vehicle)
         self.sysid, self.compid = sysid, compid
         self.unix_start_s = unix_start_s
-        self.battery = Battery()
+        self.battery = Battery(vehicle)
+        self._global_key: tuple[float, float, float, Home] | None = None
+        self._global_value = (0, 0, 0, 0)
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self._builders = {
             "HEARTBEAT": self.heartbeat, "SYS_STATUS": self.sys_status,
@@ -174,6 +211,7 @@ class Telemetry:
             "SERVO_OUTPUT_RAW": self.servo_output_raw,
             "EKF_STATUS_REPORT": self.ekf_status_report, "VIBRATION": self.vibration,
             "RC_CHANNELS": self.rc_channels,
+            "FENCE_STATUS": self.fence_status,
             "AUTOPILOT_VERSION": self.autopilot_version,
             "PROTOCOL_VERSION": self.protocol_version,
         }
@@ -205,7 +243,9 @@ class Telemetry:
         base = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if v.armed:
             base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
-        if v.flying and v.gcs_failsafe:
+        if not v.ready:
+            status = mavlink2.MAV_STATE_BOOT
+        elif v.flying and v.gcs_failsafe:
             status = mavlink2.MAV_STATE_CRITICAL
         elif v.flying:
             status = mavlink2.MAV_STATE_ACTIVE
@@ -241,23 +281,32 @@ class Telemetry:
         p, q, r = f.body_rates_rad_s
         return self.mav.attitude_quaternion_encode(self.time_boot_ms, w, x, y, z, p, q, r)
 
-    def local_position_ned(self) -> Message:
+    def local_position_ned(self) -> Message | None:
+        if not self.vehicle.ready:
+            return None  # as ArduPilot: no local position before the EKF has its origin
         f = self.vehicle.flight
-        x, y, z = f.pos_ned
-        vx, vy, vz = f.vel_ned
+        x, y, z = f.pos_ned.tolist()
+        vx, vy, vz = f.vel_ned.tolist()
         return self.mav.local_position_ned_encode(self.time_boot_ms, x, y, z, vx, vy, vz)
 
     def _global(self) -> tuple[int, int, int, int]:
-        """(lat degE7, lon degE7, alt mm AMSL, relative alt mm) of the vehicle."""
-        n, e, d = self.vehicle.flight.pos_ned
-        lat, lon = local_to_global(float(n), float(e), self.home)
-        return (deg_to_e7(lat), deg_to_e7(lon), _i32((self.home.alt_m - d) * 1000.0),
-                _i32(-d * 1000.0))
+        """(lat degE7, lon degE7, alt mm AMSL, relative alt mm) of the vehicle.
+
+        Kept for the last position and home (GPS_RAW_INT's slots are GLOBAL_POSITION_INT's
+        too): the geodesy is the dearest part of either message."""
+        n, e, d = self.vehicle.flight.pos_ned.tolist()
+        key = (n, e, d, self.home)
+        if key != self._global_key:
+            lat, lon = local_to_global(n, e, self.home)
+            self._global_key = key
+            self._global_value = (deg_to_e7(lat), deg_to_e7(lon),
+                                  _i32((self.home.alt_m - d) * 1000.0), _i32(-d * 1000.0))
+        return self._global_value
 
     def global_position_int(self) -> Message:
         f = self.vehicle.flight
         lat, lon, alt, rel = self._global()
-        vx, vy, vz = f.vel_ned
+        vx, vy, vz = f.vel_ned.tolist()
         return self.mav.global_position_int_encode(
             self.time_boot_ms, lat, lon, alt, rel, _i16(vx * 100), _i16(vy * 100),
             _i16(vz * 100), heading_cdeg(f.euler_rad[2]))
@@ -265,7 +314,7 @@ class Telemetry:
     def gps_raw_int(self) -> Message:
         f = self.vehicle.flight
         lat, lon, alt, _rel = self._global()
-        vn, ve, _vd = f.vel_ned
+        vn, ve, _vd = f.vel_ned.tolist()
         speed = math.hypot(vn, ve)
         cog = heading_cdeg(math.atan2(ve, vn)) if speed > 0.05 else UINT16_MAX
         return self.mav.gps_raw_int_encode(
@@ -293,7 +342,7 @@ class Telemetry:
         return self.mav.battery_status_encode(
             0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO, INT16_MAX,
             cells, int(round(b.current_a * 100)), int(round(b.consumed_mah)), -1,
-            int(round(b.remaining * 100)))
+            int(round(b.remaining * 100)), 0, b.charge_state)
 
     def extended_sys_state(self) -> Message:
         return self.mav.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED,
@@ -309,7 +358,7 @@ class Telemetry:
         """(seq, total, mission_state, mission_mode) as MISSION_CURRENT carries them."""
         v = self.vehicle
         state = MissionState.NO_MISSION if v.plan is None else v.mission_state
-        mode = 1 if v.mode == Mode.AUTO else 2
+        mode = 1 if v.mode in MISSION_MODES else 2  # AUTO_RTL flies the mission too
         return self.mission.current_seq, self.mission.total, int(state), mode
 
     def mission_current(self) -> Message:
@@ -318,8 +367,7 @@ class Telemetry:
     def position_target_local_ned(self) -> Message:
         r = self.vehicle.last_ref
         return self.mav.position_target_local_ned_encode(
-            self.time_boot_ms, mavlink2.MAV_FRAME_LOCAL_NED, 0, *(float(x) for x in r[0:9]),
-            float(r[9]), float(r[10]))
+            self.time_boot_ms, mavlink2.MAV_FRAME_LOCAL_NED, 0, *r[0:11].tolist())
 
     def servo_output_raw(self) -> Message:
         v = self.vehicle
@@ -328,15 +376,22 @@ class Telemetry:
         servo = 1500
         if v.flying:
             rotors, tilt = f.actuator_outputs()
-            w_max, tilt_max = f.pp[P_WMAX], f.pp[P_SERVO_LIM]
-            motors = [1000 + int(round(1000 * min(max(w / w_max, 0.0), 1.0))) for w in rotors]
+            w_max, tilt_max = float(f.pp[P_WMAX]), float(f.pp[P_SERVO_LIM])
+            motors = [1000 + int(round(1000 * min(max(w / w_max, 0.0), 1.0)))
+                      for w in rotors.tolist()]
             servo = 1500 + int(round(500 * min(max(tilt / tilt_max, -1.0), 1.0)))
         elif v.armed:
             motors = [1100, 1100, 1100]  # spin-when-armed idle
-        return self.mav.servo_output_raw_encode(
-            self.time_usec & 0xFFFFFFFF, 0, motors[0], motors[1], 0, motors[2], 0, 0, servo, 0)
+        out = [0] * 16
+        for channel, pwm in v.servo_pwm.items():
+            out[channel - 1] = pwm
+        out[0], out[1], out[3], out[6] = motors[0], motors[1], motors[2], servo
+        return self.mav.servo_output_raw_encode(self.time_usec & 0xFFFFFFFF, 0, *out)
 
     def ekf_status_report(self) -> Message:
+        if not self.vehicle.ready:
+            return self.mav.ekf_status_report_encode(mavlink2.EKF_UNINITIALIZED, 0.0, 0.0,
+                                                     0.0, 0.0, 0.0, 0.0)
         vel, pos_h, pos_v, compass = EKF_VARIANCES
         return self.mav.ekf_status_report_encode(EKF_HEALTHY_FLAGS, vel, pos_h, pos_v, compass,
                                                  0.0, 0.0)
@@ -345,6 +400,17 @@ class Telemetry:
         unused = [UINT16_MAX] * (RC_CHANNELS_MAX - len(RC_IDLE_PWM))
         return self.mav.rc_channels_encode(self.time_boot_ms, len(RC_IDLE_PWM), *RC_IDLE_PWM,
                                            *unused, RSSI_UNKNOWN)
+
+    def fence_status(self) -> Message | None:
+        """FENCE_STATUS while FENCE_ENABLE is on (None otherwise, as ArduPilot): breached
+        now, breach count, type of the breach (FENCE_BREACH) and boot time (ms) it began."""
+        v = self.vehicle
+        if not v.fence_settings.enable:
+            return None
+        m = v.fence_monitor
+        breach_ms = int(round(m.last_breach_s * 1000.0)) & 0xFFFFFFFF
+        return self.mav.fence_status_encode(int(m.breached != 0), m.count, m.breach_type,
+                                            breach_ms)
 
     def vibration_levels(self) -> tuple[float, float, float]:
         """VIBRATION x, y, z (m/s/s): the floor, plus idle or thrust-scaled flight levels."""

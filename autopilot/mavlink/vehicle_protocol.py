@@ -11,12 +11,13 @@ steps the vehicle (``vehicle.step(now_s)``) before polling.
 Dispatch:
 - HEARTBEAT from a ground station (type GCS) feeds the GCS failsafe.
 - PARAM_* -> ``ParamServer`` (PARAM_VALUE broadcast, PARAM_ERROR to the requester).
-- MISSION_* -> ``MissionServer``; a committed upload or clear is decoded into a plan
-  for the vehicle by ``MissionBridge``, which also numbers the vehicle's progress in
-  seqs (MISSION_CURRENT, MISSION_ITEM_REACHED).  MISSION_ITEM(_INT) with current = 2
-  (guided "go to", as MAVProxy's ``guided`` and older QGroundControl send it) or 3
-  (altitude change) moves the vehicle in GUIDED and is answered with MISSION_ACK.
-  MISSION_SET_CURRENT is answered with MISSION_CURRENT.
+- MISSION_* -> ``MissionServer``; a committed fence or rally upload (or clear) goes to
+  the vehicle (``set_fence``, ``set_rally``); a committed mission upload or clear is
+  decoded into a plan for the vehicle by ``MissionBridge``, which also numbers the
+  vehicle's progress in seqs (MISSION_CURRENT, MISSION_ITEM_REACHED).
+  MISSION_ITEM(_INT) with current = 2 (guided "go to", as MAVProxy's ``guided`` and
+  older QGroundControl send it) or 3 (altitude change) moves the vehicle in GUIDED and
+  is answered with MISSION_ACK.  MISSION_SET_CURRENT is answered with MISSION_CURRENT.
 - COMMAND_LONG / COMMAND_INT -> ``CommandHandler`` (COMMAND_ACK to the sender).
 - SET_MODE (answered like ArduPilot with COMMAND_ACK for command 11).
 - SET_POSITION_TARGET_LOCAL_NED (frames 1, 7, 8, 9) and SET_POSITION_TARGET_GLOBAL_INT
@@ -46,7 +47,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.mavlink.commands import CommandHandler
 from autopilot.mavlink.misc_handlers import handle_misc
 from autopilot.mavlink.mission_bridge import MissionBridge
-from autopilot.mavlink.mission_server import MissionServer, decode_item
+from autopilot.mavlink.mission_server import FENCE, RALLY, MissionServer, decode_item
 from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.streams import DEFAULT_STREAM_HZ, StreamScheduler
 from autopilot.mavlink.telemetry import Telemetry
@@ -106,6 +107,7 @@ class VehicleProtocol:
         vehicle.link_time_scale = self.link_time_scale
         self.params = params
         self.missions = missions or MissionServer(sysid=sysid, compid=compid)
+        self.missions.home = vehicle.home  # fence and rally items are decoded about it
         self.sysid, self.compid = sysid, compid
         self.streams = StreamScheduler(stream_hz)
         self.mission = MissionBridge(vehicle)
@@ -115,6 +117,7 @@ class VehicleProtocol:
                                        link_time_scale=self.link_time_scale)
         self.mav = self.telemetry.mav
         self._mission_version = self.missions.version
+        self._area_versions = (self.missions.versions[FENCE], self.missions.versions[RALLY])
         self._last_current: tuple[int, ...] | None = None
         self._chunk_id = 0
         self._warned_s: dict[str, float] = {}
@@ -174,12 +177,7 @@ class VehicleProtocol:
 
     def min_stream_interval_s(self) -> float:
         """Shortest interval (s) of any enabled stream (inf if none)."""
-        best = math.inf
-        for name in self.streams.names:
-            us = self.streams.interval_us(name)
-            if us > 0:
-                best = min(best, us * 1e-6)
-        return best
+        return self.streams.min_interval_s()
 
     def _events(self) -> Outgoing:
         """The vehicle's events, then MISSION_CURRENT if it changed."""
@@ -222,6 +220,11 @@ class VehicleProtocol:
             self.vehicle.step(now_s)
             out += self._vehicle_events()  # numbered by the plan they happened in
             self.mission.load(self.missions.items, now_s)
+        areas = (self.missions.versions[FENCE], self.missions.versions[RALLY])
+        if areas != self._area_versions:
+            self._area_versions = areas
+            self.vehicle.set_fence(self.missions.fence, now_s)
+            self.vehicle.set_rally(self.missions.rally, now_s)
         return out
 
     def _mission_set_current(self, msg: Message, now_s: float, trusted: bool) -> Outgoing:

@@ -11,6 +11,19 @@ Encoding (``mission_to_mav_items``):
 - rtl -> MAV_CMD_NAV_RETURN_TO_LAUNCH (20), delay -> MAV_CMD_NAV_DELAY (93, param1 s,
   param2-4 = -1), change_speed -> MAV_CMD_DO_CHANGE_SPEED (178, param1 = 1 ground
   speed, param2 m/s, param3 = -1 throttle unchanged); these three in MAV_FRAME_MISSION.
+- loiter_unlimited -> NAV_LOITER_UNLIM (17) at its point (x = y = 0 / INT32_MAX: "here").
+- loiter_turns -> NAV_LOITER_TURNS (18): param1 turns, param3 radius (m; negative =
+  counter-clockwise, as ArduCopter; 0 = its default radius), x/y the centre ("here" as
+  for land).
+- spline_waypoint -> NAV_SPLINE_WAYPOINT (82): param1 hold (s).
+- condition_yaw -> CONDITION_YAW (115): param1 angle (deg), param2 rate (deg/s), param3
+  direction (-1, 0, 1), param4 relative (1) or absolute (0).
+- roi -> DO_SET_ROI_LOCATION (195) at its point; roi_none -> DO_SET_ROI_NONE (197).
+- jump -> DO_JUMP (177): param1 the target item's seq, param2 the repeat count (-1 for
+  ever).  land_start -> DO_LAND_START (189).
+- command (payload: camera, gimbal, servo, relay; ``wire.PAYLOAD_COMMANDS``) -> its
+  command with param1-4, x = round(param5), y = round(param6), z = param7.  These and
+  the other position-less commands go in MAV_FRAME_MISSION.
 - The mission's cruise speed goes first as a DO_CHANGE_SPEED (after home, if any).
 - lissajous has no single MAVLink item: it is an error unless ``lissajous='sample'``,
   which sends the curve as waypoints at equal path-length steps of at most
@@ -22,7 +35,11 @@ Decoding (``mav_items_to_mission``) accepts frames GLOBAL (0) and GLOBAL_INT (5)
 AMSL altitude (alt above home = z - home.alt_m), GLOBAL_RELATIVE_ALT (3) and its _INT
 twin (6), LOCAL_NED (1: x, y are metres * 1e4 north/east of home, z is down) and MISSION
 (2, for commands without a position); NAV_LOITER_TIME (19) becomes a waypoint with a
-hold.  A leading DO_CHANGE_SPEED sets the mission's cruise speed.
+hold.  A leading DO_CHANGE_SPEED sets the mission's cruise speed.  DO_JUMP's target
+seq becomes the index of the item it names (a placeholder's: the next flown item; the
+home item's: the first); legacy DO_SET_ROI (201) is a roi (param1 = 3 location, or any
+mode with a location) or roi_none (param1 = 0, or no location).  DO_SET_ROI_LOCATION at
+0, 0 (lat/lon) is roi_none, as ArduCopter reads it.
 
 Seq 0 is home (and skipped) when it is a NAV_WAYPOINT in an absolute-altitude global
 frame (0 or 5), as QGroundControl, MAVProxy and ArduPilot write it; anything else at seq
@@ -32,7 +49,7 @@ frame (0 or 5), as QGroundControl, MAVProxy and ArduPilot write it; anything els
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -41,24 +58,45 @@ from autopilot.mission.lissajous import lissajous_curve
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import (
     ChangeSpeed,
+    Command,
+    ConditionYaw,
     Delay,
     Home,
+    Jump,
     Land,
+    LandStart,
     Lissajous,
+    LoiterTurns,
+    LoiterUnlimited,
     Mission,
     MissionItem,
     ReturnToLaunch,
+    RoiNone,
+    SetRoi,
+    SplineWaypoint,
     Takeoff,
     Waypoint,
 )
+from autopilot.mission.wire import PAYLOAD_COMMANDS
 
 CMD_NAV_WAYPOINT = 16
+CMD_NAV_LOITER_UNLIM = 17
+CMD_NAV_LOITER_TURNS = 18
 CMD_NAV_LOITER_TIME = 19
 CMD_NAV_RETURN_TO_LAUNCH = 20
 CMD_NAV_LAND = 21
 CMD_NAV_TAKEOFF = 22
+CMD_NAV_SPLINE_WAYPOINT = 82
 CMD_NAV_DELAY = 93
+CMD_CONDITION_YAW = 115
+CMD_DO_JUMP = 177
 CMD_DO_CHANGE_SPEED = 178
+CMD_DO_SET_SERVO = 183
+CMD_DO_LAND_START = 189
+CMD_DO_SET_ROI_LOCATION = 195
+CMD_DO_SET_ROI_NONE = 197
+CMD_DO_SET_ROI = 201
+MAV_ROI_NONE, MAV_ROI_LOCATION = 0, 3
 
 FRAME_GLOBAL = 0
 FRAME_LOCAL_NED = 1
@@ -90,8 +128,18 @@ COMMAND_NAMES = {
     CMD_NAV_TAKEOFF: "NAV_TAKEOFF",
     CMD_NAV_DELAY: "NAV_DELAY",
     CMD_DO_CHANGE_SPEED: "DO_CHANGE_SPEED",
+    CMD_NAV_LOITER_UNLIM: "NAV_LOITER_UNLIM",
+    CMD_NAV_LOITER_TURNS: "NAV_LOITER_TURNS",
+    CMD_NAV_SPLINE_WAYPOINT: "NAV_SPLINE_WAYPOINT",
+    CMD_CONDITION_YAW: "CONDITION_YAW",
+    CMD_DO_JUMP: "DO_JUMP",
+    CMD_DO_LAND_START: "DO_LAND_START",
+    CMD_DO_SET_ROI_LOCATION: "DO_SET_ROI_LOCATION",
+    CMD_DO_SET_ROI_NONE: "DO_SET_ROI_NONE",
+    CMD_DO_SET_ROI: "DO_SET_ROI",
 }
-"""The commands this vehicle flies."""
+"""The commands this vehicle flies (the payload commands, ``wire.PAYLOAD_COMMANDS``, are
+stored and passed besides)."""
 
 MAX_SAMPLED_ITEMS = 2000
 """Largest number of waypoints one sampled Lissajous may become."""
@@ -236,7 +284,12 @@ def mission_to_mav_items(
         enc.items.append(home_item(home))
     enc.speed(mission.speed_m_s)
     speed = mission.speed_m_s
+    first_seq: list[int] = []  # seq of each item's first MAVLink item
+    jumps: list[tuple[int, Jump]] = []  # (seq of the DO_JUMP, item), patched below
     for index, item in enumerate(mission.items):
+        first_seq.append(len(enc.items))
+        if _encode_command_item(enc, item, jumps):
+            continue
         if isinstance(item, Takeoff):
             enc.add(CMD_NAV_TAKEOFF, param4=math.nan, **enc.position(None, None, item.alt_m))
         elif isinstance(item, Waypoint):
@@ -262,7 +315,55 @@ def mission_to_mav_items(
             _encode_sampled(enc, item, sample_spacing_m, mission.acceptance_radius_m, speed)
         else:
             raise TypeError(f"not a mission item: {item!r}")
+    for seq, jump in jumps:
+        if not 0 <= jump.target < len(mission.items):
+            raise MissionCodecError(f"jump to item {jump.target + 1}: the mission has "
+                                    f"items 1..{len(mission.items)}")
+        enc.items[seq] = replace(enc.items[seq], param1=float(first_seq[jump.target]))
     return enc.items
+
+
+def _encode_command_item(enc: _Encoder, item: MissionItem,
+                         jumps: list[tuple[int, Jump]]) -> bool:
+    """Encode the loiter, spline, yaw, ROI, jump and payload items; False for others."""
+    if isinstance(item, LoiterUnlimited):
+        enc.add(CMD_NAV_LOITER_UNLIM, param4=math.nan,
+                **enc.position(item.north_m, item.east_m, item.alt_m))
+    elif isinstance(item, LoiterTurns):
+        radius = item.radius_m if item.clockwise else -item.radius_m
+        enc.add(CMD_NAV_LOITER_TURNS, param1=item.turns, param3=radius,
+                **enc.position(item.north_m, item.east_m, item.alt_m))
+    elif isinstance(item, SplineWaypoint):
+        enc.add(CMD_NAV_SPLINE_WAYPOINT, param1=item.hold_s,
+                **enc.position(item.north_m, item.east_m, item.alt_m))
+    elif isinstance(item, ConditionYaw):
+        enc.add(CMD_CONDITION_YAW, FRAME_MISSION, param1=item.angle_deg,
+                param2=item.rate_deg_s, param3=float(item.direction),
+                param4=1.0 if item.relative else 0.0)
+    elif isinstance(item, SetRoi):
+        enc.add(CMD_DO_SET_ROI_LOCATION, **enc.position(item.north_m, item.east_m,
+                                                        item.alt_m))
+    elif isinstance(item, RoiNone):
+        enc.add(CMD_DO_SET_ROI_NONE, FRAME_MISSION)
+    elif isinstance(item, Jump):
+        jumps.append((len(enc.items), item))
+        enc.add(CMD_DO_JUMP, FRAME_MISSION, param2=float(item.repeat))
+    elif isinstance(item, LandStart):
+        enc.add(CMD_DO_LAND_START, FRAME_MISSION)
+    elif isinstance(item, Command):
+        p = item.params
+        enc.add(item.command, FRAME_MISSION, param1=p[0], param2=p[1], param3=p[2],
+                param4=p[3], x=_int32(p[4]), y=_int32(p[5]), z=p[6])
+    else:
+        return False
+    return True
+
+
+def _int32(value: float) -> int:
+    """A param5/6 as MISSION_ITEM_INT's integer x/y (non-finite: 0)."""
+    if not math.isfinite(value):
+        return 0
+    return int(min(max(round(value), -(2**31)), INT32_MAX))
 
 
 def _encode_sampled(enc: _Encoder, item: Lissajous, spacing_m: float, radius_m: float,
@@ -395,8 +496,97 @@ def _decode_one(dec: _Decoder, item: MavItem) -> MissionItem | None:
             return None  # "no change"
         return ChangeSpeed(speed_m_s=_param(dec, item, "speed param2", item.param2,
                                             minimum=0.0, strict=True, unit="m/s"))
+    out = _decode_command(dec, item)
+    if out is not None:
+        return out
     supported = ", ".join(f"{n} {c}" for c, n in COMMAND_NAMES.items())
-    raise dec.fail(item, f"command {cmd} is not supported (supported: {supported})")
+    raise dec.fail(item, f"command {cmd} is not supported (supported: {supported}, and "
+                         "the payload commands DO_SET_SERVO, camera and gimbal commands)")
+
+
+def _whole(dec: _Decoder, item: MavItem, name: str, value: float, minimum: int) -> int:
+    """A parameter that must be a whole number >= ``minimum``."""
+    if not (math.isfinite(value) and float(value).is_integer() and value >= minimum):
+        raise dec.fail(item, f"{name} must be a whole number >= {minimum}, got {value}")
+    return int(value)
+
+
+def _decode_command(dec: _Decoder, item: MavItem) -> MissionItem | None:
+    """The loiter, spline, yaw, ROI, jump, land-start and payload items (None: other)."""
+    cmd = item.command
+    if cmd == CMD_NAV_LOITER_UNLIM:
+        north, east = dec.horizontal(item, optional=True)
+        return LoiterUnlimited(north_m=north, east_m=east, alt_m=dec.altitude(item))
+    if cmd == CMD_NAV_LOITER_TURNS:
+        north, east = dec.horizontal(item, optional=True)
+        turns = _param(dec, item, "turns param1", item.param1, minimum=0.0, strict=True)
+        radius = _param(dec, item, "radius param3", item.param3)
+        return LoiterTurns(north_m=north, east_m=east, alt_m=dec.altitude(item), turns=turns,
+                           radius_m=abs(radius), clockwise=radius >= 0.0)
+    if cmd == CMD_NAV_SPLINE_WAYPOINT:
+        north, east = dec.horizontal(item, optional=False)
+        hold = _param(dec, item, "hold time param1", item.param1, minimum=0.0, unit="s")
+        return SplineWaypoint(north_m=north, east_m=east, alt_m=dec.altitude(item),
+                              hold_s=hold)
+    if cmd == CMD_CONDITION_YAW:
+        angle = _param(dec, item, "angle param1", item.param1)
+        rate = _param(dec, item, "rate param2", item.param2, minimum=0.0, unit="deg/s")
+        if item.param3 not in (-1.0, 0.0, 1.0):
+            raise dec.fail(item, f"direction param3 must be -1, 0 or 1, got {item.param3}")
+        if item.param4 not in (0.0, 1.0):
+            raise dec.fail(item, f"relative param4 must be 0 or 1, got {item.param4}")
+        return ConditionYaw(angle_deg=angle, rate_deg_s=rate, direction=int(item.param3),
+                            relative=item.param4 == 1.0)
+    if cmd in (CMD_DO_SET_ROI_LOCATION, CMD_DO_SET_ROI):
+        if cmd == CMD_DO_SET_ROI and item.param1 == MAV_ROI_NONE:
+            return RoiNone()
+        if item.frame == FRAME_MISSION:
+            if cmd == CMD_DO_SET_ROI:
+                return RoiNone()
+            raise dec._frame_error(item)
+        north, east = dec.horizontal(item, optional=True)
+        if north is None or east is None:
+            return RoiNone()  # a location of 0, 0 cancels the ROI
+        alt = dec.altitude(item) if math.isfinite(item.z) else 0.0
+        return SetRoi(north_m=north, east_m=east, alt_m=alt)
+    if cmd == CMD_DO_SET_ROI_NONE:
+        return RoiNone()
+    if cmd == CMD_DO_JUMP:
+        target = _whole(dec, item, "target seq param1", item.param1, 0)
+        repeat = _whole(dec, item, "repeat count param2", item.param2, -1)
+        return Jump(target=target, repeat=repeat)  # target: a seq until _resolve_jumps
+    if cmd == CMD_DO_LAND_START:
+        return LandStart()
+    if cmd in PAYLOAD_COMMANDS:
+        return Command(command=cmd, params=(
+            _f32(item.param1), _f32(item.param2), _f32(item.param3), _f32(item.param4),
+            float(item.x), float(item.y), _f32(item.z)))
+    return None
+
+
+def _resolve_jumps(dec: _Decoder, todo: list[MavItem], decoded: list[MissionItem | None],
+                   nothing: set[int], first: int) -> list[MissionItem | None]:
+    """DO_JUMP targets (seqs) as indices into the decoded mission's items."""
+    index_at: list[int] = []  # the mission index of the first flown item at or after k
+    flown = 0
+    for k in range(len(todo)):
+        index_at.append(flown)
+        if k not in nothing:
+            flown += 1
+    out = list(decoded)
+    for k, (item, got) in enumerate(zip(todo, decoded, strict=True)):
+        if not isinstance(got, Jump):
+            continue
+        at = max(got.target - first, 0)
+        if got.target >= first + len(todo):
+            raise dec.fail(item, f"jump target seq {got.target} is not in the mission "
+                                 f"(seq {first}..{first + len(todo) - 1})")
+        if at == k:
+            raise dec.fail(item, "a jump to itself would never end")
+        if index_at[at] >= flown:
+            raise dec.fail(item, f"jump target seq {got.target} flies nothing")
+        out[k] = Jump(target=index_at[at], repeat=got.repeat)
+    return out
 
 
 @dataclass(frozen=True)
@@ -444,6 +634,7 @@ def decode_mav_items(
     if speed_set:
         speed = decoded[0].speed_m_s
         nothing.add(0)
+    decoded = _resolve_jumps(dec, todo, decoded, nothing, first)
     radius, radius_set = acceptance_radius_m, False
     for k, (item, out) in enumerate(zip(todo, decoded, strict=True)):
         if k not in nothing and isinstance(out, Waypoint) and item.command == CMD_NAV_WAYPOINT:

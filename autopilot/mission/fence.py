@@ -1,6 +1,8 @@
-"""Geofence and rally points as the vehicle and the files hold them, and their MAVLink items.
+"""Geofence and rally points and their MAVLink items (mission_type 1 and 2).
 
-Local frame as the mission model: metres north/east of home, altitude above home (up).
+The model, geometry, breach checks and RTL destination are ``autopilot.mission.areas``
+(re-exported here); local frame as the mission model: metres north/east of home,
+altitude above home (up).
 
 MAVLink (mission_type 1, fence; 2, rally), as ArduPilot stores them:
 
@@ -23,8 +25,34 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
+from autopilot.mission.areas import (  # noqa: F401  (re-exported: the model lives there)
+    ACTION_LAND,
+    ACTION_REPORT,
+    ACTION_RTL,
+    BREACH_ALT_MAX,
+    BREACH_CIRCLE,
+    BREACH_POLYGON,
+    FENCE_NAMES,
+    MAX_VERTICES,
+    FenceCircle,
+    FenceError,
+    FencePolygon,
+    FenceReturnPoint,
+    FenceSettings,
+    Geofence,
+    RallyPoint,
+    RallySettings,
+    breach_text,
+    breaches,
+    check_fence,
+    check_rally,
+    distance_to_polygon_edge_m,
+    inside_polygon,
+    rtl_destination,
+    rtl_item,
+    with_rtl,
+)
 from autopilot.mission.geo import deg_to_e7, e7_to_deg, global_to_local, local_to_global
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
@@ -40,101 +68,6 @@ FENCE_COMMANDS = frozenset({5000, 5001, 5002, 5003, 5004})
 FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT = 0, 3
 ABSOLUTE_FRAMES = (0, 5)
 RELATIVE_FRAMES = (3, 6)
-MAX_VERTICES = 100
-
-
-class FenceError(ValueError):
-    """A fence or rally upload (or file section) the vehicle will not store.
-
-    ``seq`` is the offending item's index in the upload (None for the whole upload).
-    """
-
-    def __init__(self, message: str, seq: int | None = None) -> None:
-        super().__init__(message)
-        self.seq = seq
-
-
-@dataclass(frozen=True)
-class FencePolygon:
-    """A polygon fence: vertices (north_m, east_m) in order; inside allowed or forbidden."""
-
-    vertices: tuple[tuple[float, float], ...]
-    inclusion: bool = True
-    group: int = 0  # inclusion group (param2 of 5001), kept for round trips
-
-
-@dataclass(frozen=True)
-class FenceCircle:
-    """A circular fence of ``radius_m`` around (north_m, east_m)."""
-
-    north_m: float
-    east_m: float
-    radius_m: float
-    inclusion: bool = True
-
-
-@dataclass(frozen=True)
-class FenceReturnPoint:
-    """Where a fence breach may send the vehicle (Copter ignores it; kept for round trips)."""
-
-    north_m: float
-    east_m: float
-    alt_m: float = 0.0
-
-
-@dataclass(frozen=True)
-class Geofence:
-    """The stored fence: its polygons, circles and optional return point."""
-
-    polygons: tuple[FencePolygon, ...] = ()
-    circles: tuple[FenceCircle, ...] = ()
-    return_point: FenceReturnPoint | None = None
-
-    @property
-    def empty(self) -> bool:
-        """True when there is no polygon and no circle."""
-        return not self.polygons and not self.circles
-
-
-@dataclass(frozen=True)
-class RallyPoint:
-    """A rally point: metres north/east of home, altitude above home (m)."""
-
-    north_m: float
-    east_m: float
-    alt_m: float
-
-
-# --------------------------------------------------------------------------- geometry
-
-
-def inside_polygon(north_m: float, east_m: float, vertices: Sequence[tuple[float, float]]
-                   ) -> bool:
-    """True when (north_m, east_m) is inside the polygon (even-odd rule)."""
-    inside = False
-    n = len(vertices)
-    for i in range(n):
-        (n1, e1), (n2, e2) = vertices[i], vertices[(i + 1) % n]
-        if (e1 > east_m) != (e2 > east_m):
-            cross_n = n1 + (east_m - e1) * (n2 - n1) / (e2 - e1)
-            if north_m < cross_n:
-                inside = not inside
-    return inside
-
-
-def distance_to_polygon_edge_m(north_m: float, east_m: float,
-                               vertices: Sequence[tuple[float, float]]) -> float:
-    """Shortest horizontal distance (m) from the point to the polygon's boundary."""
-    best = math.inf
-    n = len(vertices)
-    for i in range(n):
-        (n1, e1), (n2, e2) = vertices[i], vertices[(i + 1) % n]
-        dn, de = n2 - n1, e2 - e1
-        length2 = dn * dn + de * de
-        t = 0.0 if length2 == 0.0 else max(0.0, min(1.0, ((north_m - n1) * dn
-                                                           + (east_m - e1) * de) / length2))
-        best = min(best, math.hypot(north_m - (n1 + t * dn), east_m - (e1 + t * de)))
-    return best
 
 
 # --------------------------------------------------------------------------- MAVLink items

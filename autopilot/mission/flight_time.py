@@ -5,31 +5,54 @@ Shared by ``autopilot fly`` (``autopilot.flight.fly``) and ``gcs fly``; pure.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from autopilot.mission.model import Delay, Lissajous, Mission, Takeoff, Waypoint
+from autopilot.mission.model import (
+    Delay,
+    Jump,
+    Lissajous,
+    LoiterTurns,
+    Mission,
+    SplineWaypoint,
+    Takeoff,
+    Waypoint,
+)
+
+CIRCLE_RATE_RAD_S = math.radians(20.0)
+DEFAULT_CIRCLE_RADIUS_M = 10.0
 
 
 def default_time_limit(mission: Mission) -> float:
     """A generous time limit (s): the nominal flight time times three, plus a minute.
 
-    Nominal: climbs at 1 m/s plus 3 s, legs at the mission's cruise speed plus their
-    hold and 3 s, curves for their duration plus 10 s and a 10 m transit, delays for
-    their length, anything else 30 s.
+    Nominal: climbs at 1 m/s plus 3 s, legs (and spline legs) at the mission's cruise
+    speed plus their hold and 3 s, curves for their duration plus 10 s and a 10 m
+    transit, loiter turns for their circles at the cruise speed (at most 20 deg/s) plus
+    a transit of one radius, delays for their length, the items a jump repeats once per
+    repeat (none for a jump for ever), anything else 30 s.
     """
-    total, here = 0.0, np.zeros(3)
+    times: list[float] = []
+    here = np.zeros(3)
     for item in mission.items:
+        t = 30.0
         if isinstance(item, Takeoff):
-            total += item.alt_m + 3.0
+            t = item.alt_m + 3.0
             here = np.array([here[0], here[1], item.alt_m])
-        elif isinstance(item, Waypoint):
+        elif isinstance(item, Waypoint | SplineWaypoint):
             p = np.array([item.north_m, item.east_m, item.alt_m])
-            total += float(np.linalg.norm(p - here)) / mission.speed_m_s + item.hold_s + 3.0
+            t = float(np.linalg.norm(p - here)) / mission.speed_m_s + item.hold_s + 3.0
             here = p
         elif isinstance(item, Lissajous):
-            total += item.duration_s + 10.0 + 10.0 / mission.speed_m_s
+            t = item.duration_s + 10.0 + 10.0 / mission.speed_m_s
+        elif isinstance(item, LoiterTurns):
+            r = item.radius_m if item.radius_m > 0.0 else DEFAULT_CIRCLE_RADIUS_M
+            speed = min(mission.speed_m_s, CIRCLE_RATE_RAD_S * r)
+            t = 2.0 * math.pi * r * item.turns / speed + r / mission.speed_m_s + 10.0
         elif isinstance(item, Delay):
-            total += item.seconds
-        else:
-            total += 30.0
-    return 3.0 * total + 60.0
+            t = item.seconds
+        elif isinstance(item, Jump) and item.repeat > 0:
+            t = item.repeat * sum(times[item.target:]) if item.target < len(times) else 0.0
+        times.append(t)
+    return 3.0 * sum(times) + 60.0

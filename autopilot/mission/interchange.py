@@ -7,7 +7,14 @@ Both writers take the same shape; a leading home item is optional (it is rebuilt
 ``home``).  Positions are MISSION_ITEM_INT style inside (degE7, metres * 1e4); the files
 hold degrees and metres, and NaN in a file stands for INT32_MAX ("unset") in x/y.
 
-``load_any_mission`` reads any of the three formats (YAML, .plan, WPL) into a Mission.
+A .plan's optional ``geoFence`` (polygons and circles with their ``inclusion`` flag, the
+``breachReturn`` point) and ``rallyPoints`` sections (QGroundControl's format, version 2)
+are read by ``read_plan_areas`` and written by ``write_plan``'s ``fence`` / ``rally``, as a
+``Geofence`` and rally points in metres about the plan's home (``autopilot.mission.fence``,
+whose ``check_fence`` / ``check_rally`` judge them).
+
+``load_any_mission`` reads any of the three formats (YAML, .plan, WPL) into a Mission
+(with the .plan's fence and rally points).
 Errors are :class:`MissionFileError` naming the file and the item (``.plan``, counted
 from 1 as QGroundControl numbers them) or the line (WPL).
 """
@@ -23,6 +30,7 @@ from typing import Any
 from autopilot.files import write_atomic
 from autopilot.mission.codec import (
     CMD_DO_CHANGE_SPEED,
+    CMD_DO_JUMP,
     CMD_NAV_WAYPOINT,
     GLOBAL_FRAMES,
     INT32_MAX,
@@ -32,7 +40,17 @@ from autopilot.mission.codec import (
     is_home_item,
     mav_items_to_mission,
 )
-from autopilot.mission.geo import deg_to_e7, e7_to_deg
+from autopilot.mission.fence import (
+    FenceCircle,
+    FenceError,
+    FencePolygon,
+    FenceReturnPoint,
+    Geofence,
+    RallyPoint,
+    check_fence,
+    check_rally,
+)
+from autopilot.mission.geo import deg_to_e7, e7_to_deg, global_to_local, local_to_global
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.mission.yaml_file import MissionFileError, load_mission
@@ -71,7 +89,16 @@ def _xy_to_file(frame: int, value: int) -> float:
 
 
 def _strip_home(items: list[MavItem]) -> list[MavItem]:
-    return list(items[1:]) if items and is_home_item(items[0]) else list(items)
+    """The items after home, numbered as a vehicle numbers them (home = seq 0).
+
+    Items without a home item (MAVSDK style, the first flown item at seq 0) move up by
+    one, and so do their DO_JUMP targets, which count from that first item.
+    """
+    if items and is_home_item(items[0]):
+        return list(items[1:])
+    return [replace(item, seq=item.seq + 1,
+                    param1=item.param1 + 1 if item.command == CMD_DO_JUMP else item.param1)
+            for item in items]
 
 
 def _with_home(home: Home, rest: list[MavItem], current: int = 1) -> list[MavItem]:
@@ -157,6 +184,13 @@ def _plan_item(source: str, number: int, obj: Any) -> MavItem:
 
 
 def _parse_plan(text: str, source: str) -> tuple[list[MavItem], Home]:
+    items, home, _doc = _parse_plan_doc(text, source)
+    return items, home
+
+
+def _parse_plan_doc(text: str, source: str) -> tuple[list[MavItem], Home, dict]:
+    """(items with home at seq 0, planned home, the parsed JSON object) of .plan text."""
+
     def fail(text: str, key: str | None = None) -> MissionFileError:
         return MissionFileError(f"{source}: {text}", source=source, key=key)
 
@@ -188,7 +222,110 @@ def _parse_plan(text: str, source: str) -> tuple[list[MavItem], Home]:
     if not isinstance(entries, list):
         raise fail("mission 'items' must be a list", key="items")
     rest = [_plan_item(source, k + 1, obj) for k, obj in enumerate(entries)]
-    return [home_item(home)] + rest, home
+    return [home_item(home)] + rest, home, doc
+
+
+def _is_number(v: Any) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float))
+
+
+def _local(v: float) -> float:
+    """A local coordinate (m) as fence.py keeps them: 0.1 mm, no negative zero."""
+    return round(v, 4) + 0.0
+
+
+def _plan_areas(doc: dict, origin: Home, source: str
+                ) -> tuple[Geofence | None, tuple[RallyPoint, ...]]:
+    """The ``geoFence`` and ``rallyPoints`` sections of a parsed .plan, in metres about
+    ``origin`` (None / () where absent or empty)."""
+
+    def fail(where: str, text: str, key: str) -> MissionFileError:
+        return MissionFileError(f"{source}: {where}: {text}", source=source, key=key)
+
+    def point(where: str, value: Any, key: str, n: int) -> list[float]:
+        if not (isinstance(value, list) and len(value) == n and all(map(_is_number, value))):
+            shape = "[latitude, longitude]" if n == 2 else "[latitude, longitude, altitude]"
+            raise fail(where, f"must be {shape}, got {value!r}", key)
+        _check_latlon(lambda t: fail(where, t, key), float(value[0]), float(value[1]))
+        if n == 3 and not math.isfinite(value[2]):
+            raise fail(where, "altitude must be finite", key)
+        return [float(v) for v in value]
+
+    def local(lat: float, lon: float) -> tuple[float, float]:
+        n, e = global_to_local(lat, lon, origin)
+        return _local(n), _local(e)
+
+    def section(key: str) -> dict | None:
+        sec = doc.get(key)
+        if sec is None:
+            return None
+        if not isinstance(sec, dict):
+            raise fail(key, "must be an object", key)
+        if sec.get("version") != 2:
+            raise fail(key, f"'version' must be 2, got {sec.get('version')!r}", key)
+        return sec
+
+    def entries(sec: dict, key: str, name: str) -> list:
+        value = sec.get(name, [])
+        if not isinstance(value, list):
+            raise fail(key, f"'{name}' must be a list", key)
+        return value
+
+    def inclusion(where: str, obj: dict) -> bool:
+        inc = obj.get("inclusion", True)
+        if not isinstance(inc, bool):
+            raise fail(where, f"'inclusion' must be true or false, got {inc!r}", "geoFence")
+        return inc
+
+    fence = None
+    sec = section("geoFence")
+    if sec is not None:
+        polygons, circles = [], []
+        for i, obj in enumerate(entries(sec, "geoFence", "polygons")):
+            where = f"geoFence polygon {i + 1}"
+            if not isinstance(obj, dict) or not isinstance(obj.get("polygon"), list):
+                raise fail(where, "must be an object with a 'polygon' list", "geoFence")
+            verts = tuple(local(*point(f"{where} vertex {k + 1}", v, "geoFence", 2))
+                          for k, v in enumerate(obj["polygon"]))
+            polygons.append(FencePolygon(verts, inclusion(where, obj)))
+        for i, obj in enumerate(entries(sec, "geoFence", "circles")):
+            where = f"geoFence circle {i + 1}"
+            c = obj.get("circle") if isinstance(obj, dict) else None
+            if not isinstance(c, dict) or not _is_number(c.get("radius")):
+                raise fail(where, "must be an object with 'circle': {'center': [latitude, "
+                           "longitude], 'radius': metres}", "geoFence")
+            n, e = local(*point(where + " center", c.get("center"), "geoFence", 2))
+            circles.append(FenceCircle(n, e, float(c["radius"]), inclusion(where, obj)))
+        ret = None
+        if sec.get("breachReturn") is not None:
+            lat, lon, alt = point("geoFence breachReturn", sec["breachReturn"], "geoFence", 3)
+            ret = FenceReturnPoint(*local(lat, lon), alt)
+        fence = Geofence(tuple(polygons), tuple(circles), ret)
+        try:
+            check_fence(fence)
+        except FenceError as exc:
+            raise fail("geoFence", str(exc), "geoFence") from None
+        if fence.empty and ret is None:
+            fence = None
+    rally: tuple[RallyPoint, ...] = ()
+    sec = section("rallyPoints")
+    if sec is not None:
+        points = [point(f"rallyPoints point {i + 1}", v, "rallyPoints", 3)
+                  for i, v in enumerate(entries(sec, "rallyPoints", "points"))]
+        rally = tuple(RallyPoint(*local(lat, lon), alt) for lat, lon, alt in points)
+        try:
+            check_rally(rally)
+        except FenceError as exc:
+            raise fail("rallyPoints", str(exc), "rallyPoints") from None
+    return fence, rally
+
+
+def read_plan_areas(path: str | Path, home: Home | None = None
+                    ) -> tuple[Geofence | None, tuple[RallyPoint, ...]]:
+    """The geofence and rally points of a .plan, in metres about ``home`` (default: the
+    plan's planned home)."""
+    _items, file_home, doc = _parse_plan_doc(_read_text(Path(path)), str(path))
+    return _plan_areas(doc, home or file_home, str(path))
 
 
 def read_plan(path: str | Path) -> tuple[list[MavItem], Home]:
@@ -203,8 +340,28 @@ def _first_speed(items: list[MavItem], default: float = 1.0) -> float:
     return default
 
 
-def plan_text(items: list[MavItem], home: Home) -> str:
-    """The .plan JSON text for ``items`` (a leading home item is replaced by ``home``)."""
+def _geofence_json(fence: Geofence | None, home: Home) -> dict:
+    """QGroundControl's geoFence section (version 2) for ``fence`` about ``home``."""
+    out: dict[str, Any] = {"circles": [], "polygons": [], "version": 2}
+    if fence is None:
+        return out
+    for c in fence.circles:
+        center = list(local_to_global(c.north_m, c.east_m, home))
+        out["circles"].append({"circle": {"center": center, "radius": c.radius_m},
+                               "inclusion": c.inclusion, "version": 1})
+    for p in fence.polygons:
+        vertices = [list(local_to_global(n, e, home)) for n, e in p.vertices]
+        out["polygons"].append({"inclusion": p.inclusion, "polygon": vertices, "version": 1})
+    if fence.return_point is not None:
+        r = fence.return_point
+        out["breachReturn"] = [*local_to_global(r.north_m, r.east_m, home), r.alt_m]
+    return out
+
+
+def plan_text(items: list[MavItem], home: Home, fence: Geofence | None = None,
+              rally: tuple[RallyPoint, ...] = ()) -> str:
+    """The .plan JSON text for ``items`` (a leading home item is replaced by ``home``),
+    with ``fence`` and ``rally`` (metres about ``home``) as its geoFence and rallyPoints."""
     rest = _strip_home(items)
 
     def num(v: float) -> float | None:
@@ -226,7 +383,7 @@ def plan_text(items: list[MavItem], home: Home) -> str:
     speed = _first_speed(rest)
     doc = {
         "fileType": "Plan",
-        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "geoFence": _geofence_json(fence, home),
         "groundStation": "tricopter-gcs",
         "mission": {
             "cruiseSpeed": speed,
@@ -237,15 +394,18 @@ def plan_text(items: list[MavItem], home: Home) -> str:
             "vehicleType": PLAN_VEHICLE_TRICOPTER,
             "version": 2,
         },
-        "rallyPoints": {"points": [], "version": 2},
+        "rallyPoints": {"points": [[*local_to_global(p.north_m, p.east_m, home), p.alt_m]
+                                   for p in rally], "version": 2},
         "version": 1,
     }
     return json.dumps(doc, indent=4, allow_nan=False) + "\n"
 
 
-def write_plan(path: str | Path, items: list[MavItem], home: Home) -> None:
-    """Write a QGroundControl .plan (firmwareType 3 ArduPilot, vehicleType 15 tricopter)."""
-    write_atomic(path, plan_text(items, home))
+def write_plan(path: str | Path, items: list[MavItem], home: Home,
+               fence: Geofence | None = None, rally: tuple[RallyPoint, ...] = ()) -> None:
+    """Write a QGroundControl .plan (firmwareType 3 ArduPilot, vehicleType 15 tricopter),
+    with the geofence and rally points (metres about ``home``) if given."""
+    write_atomic(path, plan_text(items, home, fence, tuple(rally)))
 
 
 # --------------------------------------------------------------------------- QGC WPL
@@ -404,8 +564,9 @@ def load_any_mission(path: str | Path, home: Home | None = None) -> Mission:
     kind = _sniff(p, text)
     if kind == "yaml":
         return load_mission(p)
+    doc: dict = {}
     if kind == "plan":
-        items, file_home = _parse_plan(text, source)
+        items, file_home, doc = _parse_plan_doc(text, source)
         line_of: dict[int, int] = {}
     else:
         items, file_home, line_of = _parse_wpl(text, source)
@@ -423,4 +584,6 @@ def load_any_mission(path: str | Path, home: Home | None = None) -> Mission:
     if not mission.items:
         raise MissionFileError(f"{source}: the mission has no items", source=source)
     label = "QGroundControl plan" if kind == "plan" else "QGC WPL file"
-    return replace(mission, description=f"imported from {label} {p.name}", source=source)
+    fence, rally = _plan_areas(doc, origin, source) if kind == "plan" else (None, ())
+    return replace(mission, description=f"imported from {label} {p.name}", source=source,
+                   fence=fence, rally=rally)

@@ -33,17 +33,37 @@ LOCAL_FRAMES = frozenset({1})  # LOCAL_NED
 SUPPORTED_FRAMES = GLOBAL_FRAMES | LOCAL_FRAMES | {2}  # 2 = MAV_FRAME_MISSION (no position)
 # Supported commands -> params (1..7) where NaN is accepted: MAVLink gives NaN a meaning there
 # ("keep current"/default), or the param is empty/reserved or unused by a multicopter.
+_ALL = frozenset(range(1, 8))
+PAYLOAD_COMMANDS = frozenset({
+    181, 182, 183, 184,  # DO_SET_RELAY, DO_REPEAT_RELAY, DO_SET_SERVO, DO_REPEAT_SERVO
+    202, 203,  # DO_DIGICAM_CONFIGURE, DO_DIGICAM_CONTROL
+    204, 205,  # DO_MOUNT_CONFIGURE, DO_MOUNT_CONTROL
+    206, 214,  # DO_SET_CAM_TRIGG_DIST, DO_SET_CAM_TRIGG_INTERVAL
+    530, 531, 532,  # SET_CAMERA_MODE, _ZOOM, _FOCUS
+    1000, 1001,  # DO_GIMBAL_MANAGER_PITCHYAW, _CONFIGURE
+    2000, 2001, 2500, 2501,  # IMAGE_START/STOP_CAPTURE, VIDEO_START/STOP_CAPTURE
+})
+"""Payload commands stored and reported reached without hardware (as ArduCopter does)."""
 NAN_OK: dict[int, frozenset[int]] = {
     16: frozenset({3, 4}),  # NAV_WAYPOINT: pass-by radius (fixed wing), yaw
+    17: frozenset({1, 2, 3, 4}),  # NAV_LOITER_UNLIM: empty, empty, radius (fixed wing), yaw
+    18: frozenset({2, 4}),  # NAV_LOITER_TURNS: empty, xtrack/yaw
     19: frozenset({2, 3, 4}),  # NAV_LOITER_TIME: heading-required, radius, xtrack (fixed wing)
-    20: frozenset(range(1, 8)),  # NAV_RETURN_TO_LAUNCH: all empty
+    20: _ALL,  # NAV_RETURN_TO_LAUNCH: all empty
     21: frozenset({1, 2, 3, 4}),  # NAV_LAND: abort alt, land mode, empty, yaw
     22: frozenset({1, 2, 3, 4}),  # NAV_TAKEOFF: pitch (fixed wing), empty, empty, yaw
+    82: frozenset({2, 3, 4}),  # NAV_SPLINE_WAYPOINT: empty
     93: frozenset({2, 3, 4, 5, 6, 7}),  # NAV_DELAY: time-of-day fields, empty
+    115: frozenset({5, 6, 7}),  # CONDITION_YAW: empty
+    177: frozenset({3, 4, 5, 6, 7}),  # DO_JUMP: empty
     178: frozenset({3, 4, 5, 6, 7}),  # DO_CHANGE_SPEED: throttle, reserved, empty
-}
-NEEDS_POSITION = frozenset({16, 19})  # meaningless in MAV_FRAME_MISSION
-POSITIONAL = frozenset({16, 19, 21, 22})  # x/y are lat/lon in global frames
+    189: _ALL,  # DO_LAND_START: empty; x/y/z only select a sequence (fixed wing)
+    195: frozenset({1, 2, 3, 4}),  # DO_SET_ROI_LOCATION: gimbal id, empty
+    197: _ALL,  # DO_SET_ROI_NONE: gimbal id, empty
+    201: frozenset({2, 3, 4, 5, 6, 7}),  # DO_SET_ROI (legacy): index, id, empty; no location
+} | dict.fromkeys(PAYLOAD_COMMANDS, _ALL)
+NEEDS_POSITION = frozenset({16, 17, 18, 19, 82, 195})  # meaningless in MAV_FRAME_MISSION
+POSITIONAL = frozenset({16, 17, 18, 19, 21, 22, 82, 195, 201})  # x/y are lat/lon (global)
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 RETRY_INTERVAL_S = 0.25
 MAX_RETRIES = 32
@@ -91,22 +111,27 @@ def check_message(msg: Message) -> int:
 
 
 def decode_item(msg: Message) -> MavItem:
-    """MavItem from a MISSION_ITEM_INT or legacy MISSION_ITEM, without judging it."""
+    """MavItem (with the message's mission_type) from a MISSION_ITEM_INT or legacy
+    MISSION_ITEM, without judging it."""
     x, y = _xy(msg)
     return MavItem(
         seq=msg.seq, frame=msg.frame, command=msg.command, current=msg.current,
         autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2,
-        param3=msg.param3, param4=msg.param4, x=x, y=y, z=msg.z, mission_type=MISSION,
+        param3=msg.param3, param4=msg.param4, x=x, y=y, z=msg.z,
+        mission_type=getattr(msg, "mission_type", MISSION),
     )  # fmt: skip
 
 
 def item_to_message(
     mav: mavlink2.MAVLink, item: MavItem, target: tuple[int, int], legacy: bool = False
 ) -> Message:
-    """Encode ``item`` as MISSION_ITEM_INT, or as legacy MISSION_ITEM (float x/y)."""
+    """Encode ``item`` as MISSION_ITEM_INT, or as legacy MISSION_ITEM (float x/y), with
+    the item's mission_type."""
     head = (*target, item.seq, item.frame, item.command, item.current, item.autocontinue)
     params = (item.param1, item.param2, item.param3, item.param4)
     if legacy:
         s = _scale(item.frame)
-        return mav.mission_item_encode(*head, *params, item.x / s, item.y / s, item.z, MISSION)
-    return mav.mission_item_int_encode(*head, *params, item.x, item.y, item.z, MISSION)
+        return mav.mission_item_encode(*head, *params, item.x / s, item.y / s, item.z,
+                                       item.mission_type)
+    return mav.mission_item_int_encode(*head, *params, item.x, item.y, item.z,
+                                       item.mission_type)

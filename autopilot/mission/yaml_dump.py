@@ -23,12 +23,21 @@ from ruamel.yaml.representer import RoundTripRepresenter
 from autopilot.files import write_atomic
 from autopilot.mission.model import (
     ChangeSpeed,
+    Command,
+    ConditionYaw,
     Delay,
+    Jump,
     Land,
+    LandStart,
     Lissajous,
+    LoiterTurns,
+    LoiterUnlimited,
     Mission,
     MissionItem,
     ReturnToLaunch,
+    RoiNone,
+    SetRoi,
+    SplineWaypoint,
     Takeoff,
     Waypoint,
 )
@@ -113,6 +122,50 @@ def _item_pairs(item: MissionItem) -> tuple[str, list[tuple[str, float | bool]]]
         return "delay", [("seconds", item.seconds)]
     if isinstance(item, ChangeSpeed):
         return "change_speed", [("speed_m_s", item.speed_m_s)]
+    return _command_pairs(item)
+
+
+def _xy(north_m: float | None, east_m: float | None) -> list[tuple[str, float | bool]]:
+    return [] if north_m is None or east_m is None else [("x", north_m), ("y", east_m)]
+
+
+def _command_pairs(item: MissionItem) -> tuple[str, list[tuple[str, float | bool]]]:
+    """Kind and keys of the loiter, spline, yaw, ROI, jump and payload items."""
+    if isinstance(item, LoiterUnlimited):
+        return "loiter_unlimited", _xy(item.north_m, item.east_m) + [("z", item.alt_m)]
+    if isinstance(item, LoiterTurns):
+        pairs = _xy(item.north_m, item.east_m) + [("z", item.alt_m), ("turns", item.turns)]
+        if item.radius_m != 0.0:
+            pairs.append(("radius_m", item.radius_m))
+        if not item.clockwise:
+            pairs.append(("clockwise", False))
+        return "loiter_turns", pairs
+    if isinstance(item, SplineWaypoint):
+        pairs = [("x", item.north_m), ("y", item.east_m), ("z", item.alt_m)]
+        if item.hold_s != 0.0:
+            pairs.append(("hold_s", item.hold_s))
+        return "spline_waypoint", pairs
+    if isinstance(item, ConditionYaw):
+        pairs = [("angle_deg", item.angle_deg)]
+        if item.rate_deg_s != 0.0:
+            pairs.append(("rate_deg_s", item.rate_deg_s))
+        if item.direction != 0:
+            pairs.append(("direction", float(item.direction)))
+        if item.relative:
+            pairs.append(("relative", True))
+        return "condition_yaw", pairs
+    if isinstance(item, SetRoi):
+        return "roi", [("x", item.north_m), ("y", item.east_m), ("z", item.alt_m)]
+    if isinstance(item, RoiNone):
+        return "roi_none", []
+    if isinstance(item, Jump):
+        return "jump", [("item", float(item.target + 1)), ("repeat", float(item.repeat))]
+    if isinstance(item, LandStart):
+        return "land_start", []
+    if isinstance(item, Command):
+        pairs = [("id", float(item.command))]
+        pairs += [(f"param{k + 1}", v) for k, v in enumerate(item.params) if v != 0.0]
+        return "command", pairs
     raise TypeError(f"not a mission item: {item!r}")
 
 
@@ -133,6 +186,10 @@ def dump_mission(mission: Mission) -> str:
         items.append(CommentedMap([(kind, _flow([(k, v if isinstance(v, bool) else float(v))
                                                  for k, v in pairs]))]))
     doc["items"] = items
+    from autopilot.mission.yaml_fence import dump_areas  # it imports yaml_file, which needs us
+
+    for key, value in dump_areas(mission):
+        doc[key] = value
     writer = YAML(typ="rt", pure=True)
     writer.Representer = _Representer
     writer.indent(mapping=2, sequence=4, offset=2)

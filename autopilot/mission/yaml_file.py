@@ -29,22 +29,33 @@ from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 from autopilot.mission.model import (
     ChangeSpeed,
+    Command,
+    ConditionYaw,
     Delay,
     Home,
+    Jump,
     Land,
+    LandStart,
     Lissajous,
+    LoiterTurns,
+    LoiterUnlimited,
     Mission,
     MissionItem,
     ReturnToLaunch,
+    RoiNone,
+    SetRoi,
+    SplineWaypoint,
     Takeoff,
     Waypoint,
 )
+from autopilot.mission.wire import PAYLOAD_COMMANDS
 from autopilot.mission.yaml_dump import FORMAT_VERSION, dump_mission, format_number, save_mission
 
 __all__ = ["FORMAT_VERSION", "ITEM_KEYS", "MissionFileError", "dump_mission", "load_mission",
            "parse_mission", "save_mission"]
 
-TOP_KEYS = ("version", "name", "description", "speed_m_s", "acceptance_radius_m", "home", "items")
+TOP_KEYS = ("version", "name", "description", "speed_m_s", "acceptance_radius_m", "home", "items",
+            "fence", "rally")  # fence, rally: yaml_fence
 HOME_KEYS = ("lat_deg", "lon_deg", "alt_m")
 ITEM_KEYS: dict[str, tuple[str, ...]] = {
     "takeoff": ("z",),
@@ -57,6 +68,15 @@ ITEM_KEYS: dict[str, tuple[str, ...]] = {
     "rtl": (),
     "delay": ("seconds",),
     "change_speed": ("speed_m_s",),
+    "loiter_unlimited": ("x", "y", "z"),
+    "loiter_turns": ("x", "y", "z", "turns", "radius_m", "clockwise"),
+    "spline_waypoint": ("x", "y", "z", "hold_s"),
+    "condition_yaw": ("angle_deg", "rate_deg_s", "direction", "relative"),
+    "roi": ("x", "y", "z"),
+    "roi_none": (),
+    "jump": ("item", "repeat"),
+    "land_start": (),
+    "command": ("id", "param1", "param2", "param3", "param4", "param5", "param6", "param7"),
 }
 """Allowed keys of each item kind, in documentation order."""
 
@@ -258,6 +278,16 @@ def _bool(ctx: _Ctx, data: Mapping, key: str, default: bool) -> bool:
     return value
 
 
+def _whole(ctx: _Ctx, data: Mapping, key: str, *, required: bool = False, default: int = 0,
+           minimum: int | None = None) -> int:
+    """Read a whole number (``3`` or ``3.0``), optionally >= ``minimum``."""
+    rule = "a whole number" + ("" if minimum is None else f" >= {minimum}")
+    value = _number(ctx, data, key, required=required, default=float(default),
+                    check=lambda v: v.is_integer() and (minimum is None or v >= minimum),
+                    rule=rule)
+    return int(value)
+
+
 def _string(ctx: _Ctx, data: Mapping, key: str, *, required: bool, default: str = "") -> str:
     if key not in data:
         if required:
@@ -291,6 +321,15 @@ _EXAMPLES = {
     "rtl": "{}",
     "delay": "{seconds: 2}",
     "change_speed": "{speed_m_s: 2}",
+    "loiter_unlimited": "{x: 5, y: 0, z: 5}",
+    "loiter_turns": "{x: 5, y: 0, z: 5, turns: 2, radius_m: 3}",
+    "spline_waypoint": "{x: 5, y: 0, z: 5}",
+    "condition_yaw": "{angle_deg: 90}",
+    "roi": "{x: 10, y: 0, z: 0}",
+    "roi_none": "{}",
+    "jump": "{item: 2, repeat: 3}",
+    "land_start": "{}",
+    "command": "{id: 206, param1: 25}",
 }
 
 
@@ -336,6 +375,79 @@ def _parse_land(ctx: _Ctx, p: Mapping) -> Land:
     return Land(north_m=_number(ctx, p, "x"), east_m=_number(ctx, p, "y"))
 
 
+def _optional_xy(ctx: _Ctx, p: Mapping, what: str) -> tuple[float | None, float | None]:
+    """x and y, both or neither (neither: where the plan stands)."""
+    if ("x" in p) != ("y" in p):
+        missing = "y" if "x" in p else "x"
+        raise ctx.fail(f"key '{missing}' is missing (give both x and y {what}, or neither "
+                       "for where the vehicle is)", key=missing)
+    return _number(ctx, p, "x"), _number(ctx, p, "y")
+
+
+def _parse_loiter_unlimited(ctx: _Ctx, p: Mapping) -> LoiterUnlimited:
+    north, east = _optional_xy(ctx, p, "to loiter at a point")
+    return LoiterUnlimited(north_m=north, east_m=east,
+                           alt_m=_non_negative(ctx, p, "z", "m", required=True))
+
+
+def _parse_loiter_turns(ctx: _Ctx, p: Mapping) -> LoiterTurns:
+    north, east = _optional_xy(ctx, p, "for the centre")
+    return LoiterTurns(
+        north_m=north, east_m=east, alt_m=_non_negative(ctx, p, "z", "m", required=True),
+        turns=_positive(ctx, p, "turns", "", required=True),
+        radius_m=_non_negative(ctx, p, "radius_m", "m", default=0.0),
+        clockwise=_bool(ctx, p, "clockwise", True),
+    )
+
+
+def _parse_spline_waypoint(ctx: _Ctx, p: Mapping) -> SplineWaypoint:
+    return SplineWaypoint(
+        north_m=_number(ctx, p, "x", required=True),
+        east_m=_number(ctx, p, "y", required=True),
+        alt_m=_non_negative(ctx, p, "z", "m", required=True),
+        hold_s=_non_negative(ctx, p, "hold_s", "s", default=0.0),
+    )
+
+
+def _parse_condition_yaw(ctx: _Ctx, p: Mapping) -> ConditionYaw:
+    direction = _number(ctx, p, "direction", default=0.0, check=lambda v: v in (-1, 0, 1),
+                        rule="-1 (counter-clockwise), 0 (shortest) or 1 (clockwise)")
+    return ConditionYaw(
+        angle_deg=_number(ctx, p, "angle_deg", required=True),
+        rate_deg_s=_non_negative(ctx, p, "rate_deg_s", "deg/s", default=0.0),
+        direction=int(direction), relative=_bool(ctx, p, "relative", False),
+    )
+
+
+def _parse_roi(ctx: _Ctx, p: Mapping) -> SetRoi:
+    return SetRoi(north_m=_number(ctx, p, "x", required=True),
+                  east_m=_number(ctx, p, "y", required=True),
+                  alt_m=_number(ctx, p, "z", default=0.0))
+
+
+def _parse_jump(ctx: _Ctx, p: Mapping) -> Jump:
+    item = _whole(ctx, p, "item", required=True, minimum=1)
+    return Jump(target=item - 1, repeat=_whole(ctx, p, "repeat", required=True, minimum=-1))
+
+
+def _parse_command(ctx: _Ctx, p: Mapping) -> Command:
+    known = ", ".join(str(c) for c in sorted(PAYLOAD_COMMANDS))
+    cmd = _whole(ctx, p, "id", required=True, minimum=0)
+    if cmd not in PAYLOAD_COMMANDS:
+        raise ctx.fail(f"key 'id': command {cmd} is not a payload command this vehicle "
+                       f"passes (known: {known})", key="id")
+    params = tuple(_command_param(ctx, p, f"param{k}") for k in range(1, 8))
+    return Command(command=cmd, params=params)
+
+
+def _command_param(ctx: _Ctx, p: Mapping, key: str) -> float:
+    """A payload command's parameter: a number, or .nan (MAVLink's "unset")."""
+    value = p.get(key, 0.0)
+    if isinstance(value, float) and math.isnan(value):
+        return value
+    return _number(ctx, p, key, default=0.0)
+
+
 def _parse_rtl(ctx: _Ctx, p: Mapping) -> ReturnToLaunch:
     return ReturnToLaunch()
 
@@ -356,6 +468,15 @@ _PARSERS: dict[str, Callable[[_Ctx, Mapping], MissionItem]] = {
     "rtl": _parse_rtl,
     "delay": _parse_delay,
     "change_speed": _parse_change_speed,
+    "loiter_unlimited": _parse_loiter_unlimited,
+    "loiter_turns": _parse_loiter_turns,
+    "spline_waypoint": _parse_spline_waypoint,
+    "condition_yaw": _parse_condition_yaw,
+    "roi": _parse_roi,
+    "roi_none": lambda ctx, p: RoiNone(),
+    "jump": _parse_jump,
+    "land_start": lambda ctx, p: LandStart(),
+    "command": _parse_command,
 }
 
 
@@ -436,10 +557,27 @@ def parse_mission(data: dict, source: str) -> Mission:
     if not entries:
         raise ctx.fail("key 'items' is empty: a mission needs at least one item", key="items")
     items = tuple(_parse_item(source, i + 1, entry) for i, entry in enumerate(entries))
+    _check_jumps(source, items)
+    from autopilot.mission.yaml_fence import parse_areas  # it uses this module's helpers
+
     return Mission(
         name=name, items=items, description=description, speed_m_s=speed,
-        acceptance_radius_m=radius, home=home, source=source,
+        acceptance_radius_m=radius, home=home, source=source, **parse_areas(data, source),
     )
+
+
+def _check_jumps(source: str, items: tuple[MissionItem, ...]) -> None:
+    """Every jump names another item of the mission."""
+    for k, item in enumerate(items):
+        if not isinstance(item, Jump):
+            continue
+        ctx = _Ctx(source, k + 1, "jump")
+        if item.target >= len(items):
+            raise ctx.fail(f"key 'item' must name an item of the mission (1..{len(items)}), "
+                           f"got {item.target + 1}", key="item")
+        if item.target == k:
+            raise ctx.fail("key 'item' names the jump itself, which would never end",
+                           key="item")
 
 
 def load_mission(path: str | Path) -> Mission:

@@ -21,6 +21,15 @@ from autopilot.flight.flight import Flight
 from autopilot.flight.navigator import NavEvent, Navigator
 from autopilot.flight.stepping import Chunk, ReferenceSource, advance_chunk, control_index
 from autopilot.flight.targets import TargetSource
+from autopilot.mission.areas import (
+    FenceSettings,
+    Geofence,
+    RallyPoint,
+    RallySettings,
+    breaches,
+    rtl_item,
+    with_rtl,
+)
 from autopilot.mission.model import Home, Mission
 from autopilot.vehicle import modes
 from autopilot.vehicle.events import (
@@ -31,6 +40,7 @@ from autopilot.vehicle.events import (
     VehicleEvent,
 )
 from autopilot.vehicle.failsafes import Failsafes, Watch
+from autopilot.vehicle.fence_monitor import FenceMonitor
 from autopilot.vehicle.mission import MissionRun, MissionState, Plan, Reached
 from autopilot.vehicle.modes import LandedState, Mode
 from autopilot.vehicle.prearm import prearm_failure
@@ -53,6 +63,9 @@ class VehicleCore:
         self.settings = settings or VehicleSettings()
         self.mode = Mode.STABILIZE
         self.armed = False
+        self.ready = True
+        """False while the flight kernels load (the real-time shell's start): the vehicle
+        reports BOOT and refuses to arm, so nothing is flown (``prearm``)."""
         self.source: ReferenceSource | None = None
         self.run = MissionRun()
         self.nonfinite_events = 0
@@ -60,6 +73,11 @@ class VehicleCore:
         self.link_time_scale = 1.0
         self._events: list[VehicleEvent] = []
         self._timers = Failsafes()
+        self.fence: Geofence | None = None
+        self.rally: tuple[RallyPoint, ...] = ()
+        self.fence_settings = FenceSettings()
+        self.rally_settings = RallySettings()
+        self.fence_monitor = FenceMonitor()
         self._say_controller()
 
     # -- readings -------------------------------------------------------------------
@@ -104,6 +122,21 @@ class VehicleCore:
         """The plan step that is current (0 without a plan)."""
         return self.run.current_step
 
+    @property
+    def servo_pwm(self) -> dict[int, int]:
+        """Servo outputs set by DO_SET_SERVO items: channel (1..16) -> PWM (µs)."""
+        return self.run.servo_pwm
+
+    def auto_rtl_problem(self) -> str:
+        """Why AUTO_RTL (the plan's landing sequence) cannot be flown now ('' if it can)."""
+        if not self.flying:
+            return "not flying"
+        if self.plan is None:
+            return self.run.no_plan_text
+        if self.plan.land_start_index() is None:
+            return "no DO_LAND_START in the mission"
+        return ""
+
     def say(self, text: str, severity: int = SEVERITY_INFO) -> None:
         """Queue a text event (a STATUSTEXT for the ground station)."""
         self._events.append(VehicleEvent("text", self.t_s, text=text, severity=severity))
@@ -122,7 +155,8 @@ class VehicleCore:
         """Why arming would be refused now ('' if it would not be)."""
         no_plan = "" if self.plan is not None else self.run.no_plan_text
         return prearm_failure(self.flight, self.mode, self.flying, no_plan,
-                              self.settings.arming_check, force)
+                              self.settings.arming_check, force,
+                              outside_fence=self._breaches_now() != 0, ready=self.ready)
 
     # -- time -----------------------------------------------------------------------
 
@@ -150,7 +184,13 @@ class VehicleCore:
     # -- internals: modes -----------------------------------------------------------
 
     def _enter(self, mode: Mode) -> None:
-        """Switch to ``mode`` (already validated) and start what it flies."""
+        """Switch to ``mode`` (already validated) and start what it flies; RTL in flight
+        with a plan that has a DO_LAND_START flies that landing sequence (AUTO_RTL)."""
+        if mode == Mode.RTL and not self.auto_rtl_problem():
+            mode = Mode.AUTO_RTL
+            if mode == self.mode:
+                return
+            self.say("RTL: mission landing sequence (AUTO_RTL)")
         entry = modes.entry(self.mode, mode, self.armed, self.flying,
                             self.settings.cruise_speed_m_s)
         if entry.pause_mission:
@@ -158,6 +198,8 @@ class VehicleCore:
         self.mode = mode
         if entry.start_mission:
             self._start_mission(self.run.resume_index())
+        if entry.land_start and self.plan is not None:
+            self._start_mission(self.plan.land_start_index() or 0)
         if entry.disarm:
             self._set_down()
             self.say("Disarmed")
@@ -165,7 +207,7 @@ class VehicleCore:
             self.source = TargetSource.hold(self.t_s, self.flight.pos_ned,
                                             self.flight.euler_rad[2])
         if entry.fly is not None:
-            self._fly_nav(entry.fly)
+            self._fly_nav(self._with_rally(entry.fly))
 
     def _fly_nav(self, mission: Mission, index: int = 0) -> list[NavEvent]:
         nav = Navigator(mission, self.settings.nav)
@@ -176,7 +218,7 @@ class VehicleCore:
 
     def _set_down(self) -> None:
         """Disarm and rest on the ground where the vehicle is (motors off)."""
-        if self.mode == Mode.AUTO:
+        if self.mode in modes.MISSION_MODES:
             self.run.pause()
         pos = self.flight.pos_ned
         yaw = self.flight.euler_rad[2]
@@ -200,7 +242,8 @@ class VehicleCore:
             return
         self._timers.idle_since_s = None
         s = self.settings
-        events = self._fly_nav(plan.flown_mission(s.cruise_speed_m_s, s.acceptance_radius_m),
+        events = self._fly_nav(self._with_rally(plan.flown_mission(s.cruise_speed_m_s,
+                                                                  s.acceptance_radius_m)),
                                index)
         self._report(self.run.start(index, self.source, events))
 
@@ -241,6 +284,7 @@ class VehicleCore:
         return Watch(self.settings, self.link_time_scale, self.armed, self.flying, self.mode)
 
     def _check_timers(self, t: float) -> None:
+        self._check_fence(t)
         s = self.settings
         if self._timers.gcs_lost_at(t, self._watch()):
             action = s.gcs_failsafe_action
@@ -250,6 +294,33 @@ class VehicleCore:
         if self._timers.idle_expired(t, self._watch()):
             self._set_down()
             self.say(f"Auto-disarmed: no takeoff within {s.disarm_delay_s:g} s")
+
+    # -- internals: fence and rally points -------------------------------------------
+
+    def _breaches_now(self) -> int:
+        """Fences breached at the present position (FENCE_TYPE bits)."""
+        n, e, d = (float(v) for v in self.flight.pos_ned)
+        return breaches(n, e, -d, self.fence, self.fence_settings)
+
+    def _check_fence(self, t: float) -> None:
+        """Watch the fence (each step and after each chunk): report a new breach and
+        switch to FENCE_ACTION's recovery mode when armed in flight."""
+        if not np.all(np.isfinite(self.flight.pos_ned)):
+            return
+        n, e, d = (float(v) for v in self.flight.pos_ned)
+        breach = self.fence_monitor.check(t, n, e, -d, self.fence, self.fence_settings,
+                                          self.armed and self.flying, self.mode)
+        if breach is None or not breach.text:
+            return
+        self.say(breach.text, SEVERITY_CRITICAL)
+        if breach.mode is not None:
+            self._enter(breach.mode)
+
+    def _with_rally(self, mission: Mission) -> Mission:
+        """``mission`` with its RTL items going to the rally points (and under the fence
+        ceiling) as the RALLY_* and FENCE_* settings say."""
+        return with_rtl(mission, rtl_item(self.rally, self.rally_settings,
+                                          self.fence_settings))
 
     # -- internals: references ------------------------------------------------------
 

@@ -9,16 +9,27 @@ numbered on a link (MAVLink seq, home at seq 0) is the protocol layer's business
 ``MissionRun`` is the execution state: the mission state, the navigator flying the plan
 (while AUTO flies it), the item to resume at, the current step and the steps already
 reported reached.  It turns the navigator's events into steps reached; the vehicle
-decides when to start and pause.
+decides when to start and pause.  After a DO_JUMP (the navigator's 'jumped' event) the
+steps from the target on are reported again as the mission passes them, and the current
+step goes back with it.  A DO_SET_SERVO passed sets ``servo_pwm`` (channel -> PWM, µs)
+unless the channel drives a motor or the tail servo (``RESERVED_SERVO_CHANNELS``), which
+ArduPilot refuses too; the outputs stay set across missions.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from enum import IntEnum
 
 from autopilot.flight.navigator import NavEvent, Navigator
-from autopilot.mission.model import Mission
+from autopilot.mission.model import Command, LandStart, Mission
+
+CMD_DO_SET_SERVO = 183
+RESERVED_SERVO_CHANNELS = frozenset({1, 2, 4, 7})
+"""Outputs of the tri frame: motors 1, 2, 4 and the tail servo 7 (SERVO_OUTPUT_RAW)."""
+SERVO_CHANNELS = range(1, 17)
+SERVO_PWM_RANGE_US = (800, 2200)
 
 
 class MissionState(IntEnum):
@@ -73,6 +84,13 @@ class Plan:
                 return i
         return len(self.mission.items)
 
+    def land_start_index(self) -> int | None:
+        """Navigator index of the first DO_LAND_START (None without one)."""
+        for i, item in enumerate(self.mission.items):
+            if isinstance(item, LandStart):
+                return i
+        return None
+
     def flown_mission(self, cruise_speed_m_s: float, acceptance_radius_m: float) -> Mission:
         """The mission to fly, the vehicle's settings filled in where the plan has none."""
         m = self.mission
@@ -108,6 +126,7 @@ class MissionRun:
         self.index = 0
         self.current_step = 0
         self._reported = -1
+        self.servo_pwm: dict[int, int] = {}
 
     @property
     def no_plan_text(self) -> str:
@@ -165,12 +184,34 @@ class MissionRun:
                 self.current_step = plan.step_of(ev.index)
             elif ev.kind == "reached":
                 out.append(Reached(ev.t_s, self._report(plan.step_of(ev.index))))
+                if 0 <= ev.index < len(plan.mission.items):
+                    self._act(plan.mission.items[ev.index])
+            elif ev.kind == "jumped":
+                self._reported = plan.step_of(ev.index) - 1
             elif ev.kind == "done":
                 out.append(Reached(ev.t_s, self._report(plan.length - 1), complete=True))
                 self.state = MissionState.COMPLETE
                 self.index = 0
                 self.current_step = max(plan.length - 1, 0)
         return out
+
+    def set_servo(self, channel: float, pwm_us: float) -> str:
+        """DO_SET_SERVO: output ``channel`` at ``pwm_us``; returns why not ('' if set)."""
+        lo, hi = SERVO_PWM_RANGE_US
+        if not (math.isfinite(channel) and float(channel).is_integer()
+                and int(channel) in SERVO_CHANNELS):
+            return f"no servo output {channel:g} (1..16)"
+        if int(channel) in RESERVED_SERVO_CHANNELS:
+            return f"output {int(channel)} is a motor/tail servo"
+        if not (math.isfinite(pwm_us) and lo <= pwm_us <= hi):
+            return f"PWM {pwm_us:g} us outside {lo}..{hi}"
+        self.servo_pwm[int(channel)] = int(round(pwm_us))
+        return ""
+
+    def _act(self, item: object) -> None:
+        """What a passed payload command does here: DO_SET_SERVO sets an output."""
+        if isinstance(item, Command) and item.command == CMD_DO_SET_SERVO:
+            self.set_servo(item.params[0], item.params[1])
 
     def _report(self, up_to: int) -> tuple[int, ...]:
         """Steps after the last reported one up to ``up_to`` (placeholders passed too)."""

@@ -8,10 +8,16 @@
   it).  Leaving AUTO pauses it; re-entering resumes the current item, or restarts a
   completed mission.
 - 4 GUIDED: takeoff, reposition and streamed targets; without targets it holds.
-- 6 RTL: climb to the RTL altitude if lower, fly home, land, disarm.
+- 6 RTL: climb to the RTL altitude if lower, fly home, land, disarm.  In flight with a
+  plan that has a DO_LAND_START, RTL becomes 27 AUTO_RTL instead.
 - 9 LAND: descend where it is, disarm on touchdown.
+- 27 AUTO_RTL (ArduCopter 4.3's "Auto RTL"): fly the plan from its first DO_LAND_START
+  on (MISSION_CURRENT and MISSION_ITEM_REACHED as in AUTO).  Entered directly, or by RTL
+  as above (ArduCopter does so when RTL_OPTIONS/the failsafe options ask for it; here
+  always, so that a plan's landing sequence is what RTL flies).  Refused without a
+  landing sequence or on the ground.
 
-RTL and LAND cannot be armed in: entering one armed on the ground disarms.
+RTL, LAND and AUTO_RTL cannot be armed in: entering one armed on the ground disarms.
 """
 
 from __future__ import annotations
@@ -36,11 +42,14 @@ class Mode(IntEnum):
     LAND = 9
     POSHOLD = 16
     BRAKE = 17
+    AUTO_RTL = 27
 
 
 HOLD_MODES = frozenset({Mode.STABILIZE, Mode.ALT_HOLD, Mode.GUIDED, Mode.LOITER,
                         Mode.POSHOLD, Mode.BRAKE})
-UNARMABLE_MODES = frozenset({Mode.RTL, Mode.LAND})
+UNARMABLE_MODES = frozenset({Mode.RTL, Mode.LAND, Mode.AUTO_RTL})
+MISSION_MODES = frozenset({Mode.AUTO, Mode.AUTO_RTL})
+"""Modes that fly the loaded plan (leaving one pauses it)."""
 
 
 class LandedState(IntEnum):
@@ -69,10 +78,12 @@ def landed_state(source: ReferenceSource | None) -> LandedState:
 class Entry:
     """What entering a mode does, in this order: pause the mission (leaving AUTO), start
     the mission (AUTO, armed), disarm (armed on the ground in an unarmable mode), hold
-    where the vehicle is, or fly a one-item mission (RTL, LAND)."""
+    where the vehicle is, or fly a one-item mission (RTL, LAND); ``land_start``: fly the
+    plan from its DO_LAND_START (AUTO_RTL)."""
 
     pause_mission: bool = False
     start_mission: bool = False
+    land_start: bool = False
     disarm: bool = False
     hold: bool = False
     fly: Mission | None = None
@@ -80,11 +91,13 @@ class Entry:
 
 def entry(old: Mode, new: Mode, armed: bool, flying: bool, cruise_speed_m_s: float) -> Entry:
     """What switching from ``old`` to ``new`` (a different, allowed mode) does."""
-    pause = old == Mode.AUTO and new != Mode.AUTO
+    pause = old in MISSION_MODES and new != old
     if new == Mode.AUTO:
         return Entry(pause, start_mission=armed)
     if not flying:
         return Entry(pause, disarm=armed and new in UNARMABLE_MODES)
+    if new == Mode.AUTO_RTL:
+        return Entry(pause, land_start=True)
     if new in HOLD_MODES:
         return Entry(pause, hold=True)
     if new == Mode.RTL:

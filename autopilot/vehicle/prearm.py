@@ -1,9 +1,10 @@
 """Pre-arm checks: why arming would be refused (as ArduPilot's "PreArm: ..." texts).
 
-The state must be finite, even when forced.  Otherwise the mode must be armable (not
+The vehicle must be ready (its flight kernels loaded) and its state finite, even when
+forced.  Otherwise the mode must be armable (not
 RTL or LAND; AUTO needs a mission), and with ``arming_check`` non-zero the vehicle must
-be on the ground, still and level.  ``arming_check`` 0 (ArduPilot's ARMING_CHECK 0)
-skips the state checks; the mode checks stay.
+be on the ground, still and level, and inside an enabled fence.  ``arming_check`` 0
+(ArduPilot's ARMING_CHECK 0) skips the state checks; the mode checks stay.
 """
 
 from __future__ import annotations
@@ -18,14 +19,23 @@ from autopilot.vehicle.modes import UNARMABLE_MODES, Mode
 ARM_MAX_ALT_M = 0.1
 ARM_MAX_SPEED_M_S = 0.2
 ARM_MAX_TILT_RAD = math.radians(15.0)
+INITIALISING = "System not initialised"
+"""ArduCopter's text while it boots (``AP_Arming_Copter``, also when forced); here while
+``ready`` is False: the flight kernels are still being compiled or loaded."""
 
 
 def prearm_failure(flight: Flight, mode: Mode, flying: bool, no_plan: str,
-                   arming_check: int, force: bool = False) -> str:
+                   arming_check: int, force: bool = False, *,
+                   outside_fence: bool = False, ready: bool = True) -> str:
     """Why arming would be refused now ('' if it would not be).
 
-    ``no_plan`` is why there is no mission to fly ('' when one is loaded).
+    ``no_plan`` is why there is no mission to fly ('' when one is loaded);
+    ``outside_fence`` that an enabled fence is breached where the vehicle stands
+    (ArduPilot's "vehicle outside fence", an ARMING_CHECK check); ``ready`` False
+    (booting) refuses first, even with ``force``.
     """
+    if not ready:  # kernels still loading: nothing can fly, not even forced
+        return INITIALISING
     if not np.all(np.isfinite(flight.x)):
         return "vehicle state is not finite"
     if force:
@@ -43,4 +53,6 @@ def prearm_failure(flight: Flight, mode: Mode, flying: bool, no_plan: str,
     roll, pitch, _ = flight.euler_rad
     if max(abs(roll), abs(pitch)) > ARM_MAX_TILT_RAD:
         return "vehicle is not level"
+    if outside_fence:
+        return "vehicle outside fence"
     return ""

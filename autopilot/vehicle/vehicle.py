@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from autopilot.flight.targets import TargetSource
+from autopilot.mission.areas import FenceSettings, Geofence, RallyPoint, RallySettings
 from autopilot.mission.model import Mission, Takeoff
 from autopilot.vehicle import guided
 from autopilot.vehicle.core import VehicleCore
@@ -87,6 +88,8 @@ class Vehicle(VehicleCore):
             return OK
         if new == Mode.AUTO and self.plan is None:
             return self.refuse(f"Mode change to AUTO refused: {self.run.no_plan_text}")
+        if new == Mode.AUTO_RTL and self.auto_rtl_problem():
+            return self.refuse(f"Mode change to AUTO_RTL refused: {self.auto_rtl_problem()}")
         self._enter(new)
         return OK
 
@@ -215,6 +218,13 @@ class Vehicle(VehicleCore):
                                                 self.settings.acceptance_radius_m))
         return OK
 
+    def set_servo(self, channel: float, pwm_us: float, now_s: float) -> Outcome:
+        """MAV_CMD_DO_SET_SERVO: set output ``channel`` (1..16) to ``pwm_us``; the motor
+        and tail-servo outputs (1, 2, 4, 7) are refused, as ArduPilot refuses them."""
+        self.step(now_s)
+        why = self.run.set_servo(channel, pwm_us)
+        return self.refuse(f"Set servo refused: {why}") if why else OK
+
     def gcs_heartbeat(self, now_s: float) -> None:
         """A ground station's heartbeat arrived at ``now_s``."""
         self.step(now_s)
@@ -227,6 +237,24 @@ class Vehicle(VehicleCore):
         """New behaviour settings (a plan without its own speed or radius uses them from
         its next start)."""
         self.settings = settings
+
+    def set_fence(self, fence: Geofence | None, now_s: float) -> None:
+        """A newly stored geofence (None or empty: none); checked from now on."""
+        self.step(now_s)
+        self.fence = None if fence is None or fence.empty else fence
+
+    def set_rally(self, points: tuple[RallyPoint, ...], now_s: float) -> None:
+        """Newly stored rally points; an RTL started from now on may go to one."""
+        self.step(now_s)
+        self.rally = tuple(points)
+
+    def apply_fence_settings(self, fence: FenceSettings | None = None,
+                             rally: RallySettings | None = None) -> None:
+        """New FENCE_* / RALLY_* settings (None keeps the present ones)."""
+        if fence is not None:
+            self.fence_settings = fence
+        if rally is not None:
+            self.rally_settings = rally
 
     def announce_controller(self) -> None:
         """Say ``Controller: <label>`` again (ArduPilot's banner, on request)."""

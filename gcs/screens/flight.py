@@ -6,10 +6,18 @@ Start (``s``) on a disarmed vehicle asks first, as QGroundControl's slide-to-sta
 "Arm and start the mission? y/n"; yes arms and starts it (``arm_and_start_mission``), no
 sends nothing. Without a vehicle or a mission it says why and asks nothing. On an armed
 vehicle it sends MISSION_START at once.
+
+Several vehicles (a ``gcs.fleet.FleetLink`` hearing more than one): the vehicle list
+appears above the plot; ``v`` / ``V`` make the next / previous vehicle active, and every
+key above acts on the active vehicle only. ``A``, ``T``, ``R``, ``L`` arm, take off,
+return and land every vehicle, one after the other (each with its own target_system);
+they work only while there are several vehicles, and the vehicle list names them (the
+key bar is full).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -20,8 +28,8 @@ from textual.screen import Screen
 from textual.widgets import Footer, Header
 
 from gcs.link_commands import mission_start_problem
-from gcs.mission_plan import planned_path
 from gcs.screens.confirm import ConfirmScreen
+from gcs.widgets.fleet_panel import FleetPanel
 from gcs.widgets.log_panel import LogPanel
 from gcs.widgets.mission_panel import MissionPanel
 from gcs.widgets.status_panels import LinkPanel, TelemetryPanel, VehiclePanel
@@ -44,7 +52,16 @@ class FlightScreen(Screen):
         Binding("g", "download", "Download"),
         Binding("x", "clear", "Clear", show=False),
         Binding("p", "params", "Params"),
+        # The fleet keys: listed under the vehicle list (the key bar is full).
+        Binding("v", "next_vehicle", "Next vehicle", show=False),
+        Binding("V", "previous_vehicle", "Previous vehicle", show=False),
+        Binding("A", "all('arm')", "Arm all", show=False),
+        Binding("T", "all('takeoff')", "Takeoff all", show=False),
+        Binding("R", "all('rtl')", "RTL all", show=False),
+        Binding("L", "all('land')", "Land all", show=False),
     ]
+    FLEET_ACTIONS = ("next_vehicle", "previous_vehicle", "all")
+    """Actions shown and enabled only while the link hears several vehicles."""
 
     def __init__(self, link: Any, missions_dir: Path, takeoff_alt_m: float = 3.0) -> None:
         super().__init__(id="flight")
@@ -56,6 +73,7 @@ class FlightScreen(Screen):
         self.vehicle_panel = VehiclePanel(id="vehicle-panel")
         self.telemetry_panel = TelemetryPanel(id="telemetry-panel")
         self.plot = TrackPlot(id="plot")
+        self.fleet_panel = FleetPanel(id="fleet-panel")
         self.mission_panel = MissionPanel(Path(missions_dir), id="mission-panel")
         self.log_panel = LogPanel(id="log")
 
@@ -66,7 +84,9 @@ class FlightScreen(Screen):
                 yield self.link_panel
                 yield self.vehicle_panel
                 yield self.telemetry_panel
-            yield self.plot
+            with Vertical(id="middle"):
+                yield self.fleet_panel
+                yield self.plot
             yield self.mission_panel
         yield self.log_panel
         yield Footer()
@@ -83,6 +103,16 @@ class FlightScreen(Screen):
             self.note(f"{label}: {exc}", "error")
             return
         self.note(f"> {label}")
+
+    def vehicle_count(self) -> int:
+        """How many vehicles the link hears (1 for a lone VehicleLink)."""
+        return len(getattr(self.link, "vehicles", ())) or 1
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        """Fleet keys only with several vehicles (hidden from the key bar otherwise)."""
+        if action in self.FLEET_ACTIONS:
+            return self.vehicle_count() > 1
+        return True
 
     # ---- actions -------------------------------------------------------------------
 
@@ -166,10 +196,39 @@ class FlightScreen(Screen):
     def action_params(self) -> None:
         self.app.push_screen("params")
 
+    # ---- several vehicles ----------------------------------------------------------
+
+    def action_next_vehicle(self, step: int = 1) -> None:
+        """Make the next vehicle (sysid order) active."""
+        select = getattr(self.link, "select_next", None)
+        if select is None or self.vehicle_count() < 2:
+            return
+        sysid = select(step)
+        self.plot.clear_track()
+        self.fleet_panel.fleet = replace(self.fleet_panel.fleet, active=sysid)
+        self.fleet_panel._show()
+
+    def action_previous_vehicle(self) -> None:
+        self.action_next_vehicle(-1)
+
+    def action_all(self, what: str) -> None:
+        """``what`` ('arm', 'takeoff', 'rtl', 'land') on every vehicle in turn."""
+        for_all = getattr(self.link, "for_all", None)
+        if for_all is None:
+            return
+        calls = {"arm": lambda k: k.arm(), "rtl": lambda k: k.rtl(), "land": lambda k: k.land(),
+                 "takeoff": lambda k: k.takeoff(self.takeoff_alt_m)}
+        results = for_all(calls[what])
+        label = f"takeoff to {self.takeoff_alt_m:g} m" if what == "takeoff" else what
+        self.note(f"> {label} all: vehicles {', '.join(str(k) for k in results)}")
+        for sysid, result in results.items():
+            if isinstance(result, ValueError):
+                self.note(f"[{sysid}] {label}: {result}", "error")
+
     # ---- messages ------------------------------------------------------------------
 
     def on_mission_panel_selected(self, message: MissionPanel.Selected) -> None:
         if message.mission is not None:
-            self.plot.post_message(TrackPlot.SetPlan(planned_path(message.mission)))
+            self.plot.post_message(TrackPlot.SetPlan.of(message.mission))
         else:
             self.note(f"cannot use {message.path.name}: {message.error}", "error")

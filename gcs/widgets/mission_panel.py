@@ -1,5 +1,11 @@
-"""Mission panel: the mission files, the selected file's items, transfer progress, and
-which item the vehicle is flying (▶) or has reached (✓).
+"""Mission panel: the mission files, the selected file's items, its geofence and rally
+points, transfer progress, and which item the vehicle is flying (▶) or has reached (✓).
+
+Every item kind has a row: the newer ones (loiter turns, spline waypoints, yaw, ROI,
+jumps, land start, camera and servo commands) with a readable detail, and an item class
+the GCS does not know by its class name (``gcs.mission_plan.item_summary``). The fence
+line (``#mission-fence``, hidden when there is neither) counts the fence's polygons and
+circles, inclusion and exclusion, and the rally points.
 
 A broken file shows its loader error (file, item and key) and leaves nothing selected,
 so nothing can be uploaded from it.
@@ -16,11 +22,12 @@ from textual.message import Message
 from textual.widgets import DataTable, Label, OptionList, ProgressBar
 from textual.widgets.option_list import Option
 
+from autopilot.mission.fleet_file import is_fleet_file
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Mission
 from autopilot.mission.yaml_file import MissionFileError
 from gcs.events import TransferEvent
-from gcs.mission_plan import UploadPlan, item_summary
+from gcs.mission_plan import UploadPlan, fence_summary, item_summary
 from gcs.vehicle_state import Snapshot
 from gcs.widgets.base import Replaceable, Throttle
 
@@ -29,7 +36,8 @@ COLUMNS = ("state", "#", "kind", "x", "y", "z", "detail")
 
 
 def mission_files(folder: Path) -> list[Path]:
-    """Mission files in ``folder`` (README and other text files that are not WPL left out)."""
+    """Mission files in ``folder`` (README, other text files that are not WPL, and fleet
+    files left out)."""
     if not folder.is_dir():
         return []
     out = []
@@ -37,6 +45,8 @@ def mission_files(folder: Path) -> list[Path]:
         if not p.is_file() or p.suffix.lower() not in MISSION_SUFFIXES:
             continue
         if p.suffix.lower() == ".txt" and not _is_wpl(p):
+            continue
+        if is_fleet_file(p):  # many vehicles' missions: `gcs fly FLEET.yaml`
             continue
         out.append(p)
     return out
@@ -48,6 +58,19 @@ def _is_wpl(path: Path) -> bool:
             return fh.readline().startswith("QGC WPL")
     except OSError:
         return False
+
+
+def fence_line(mission: Mission | None) -> str:
+    """'fence: 1 inclusion polygon; rally: 2 points' ('' without fence and rally points)."""
+    if mission is None:
+        return ""
+    parts = []
+    if mission.fence is not None and fence_summary(mission.fence) != "none":
+        parts.append(f"fence: {fence_summary(mission.fence)}")
+    if mission.rally:
+        n = len(mission.rally)
+        parts.append(f"rally: {n} point{'s' if n != 1 else ''}")
+    return "; ".join(parts)
 
 
 def item_states(plan: UploadPlan | None, snap: Snapshot) -> dict[int, str]:
@@ -70,7 +93,15 @@ def item_states(plan: UploadPlan | None, snap: Snapshot) -> dict[int, str]:
 
 
 class MissionPanel(Vertical):
-    """Files, items table, progress bar and status line (see module doc)."""
+    """Files, items table, fence line, progress bar and status line (see module doc)."""
+
+    DEFAULT_CSS = """
+    #mission-fence {
+        height: auto;
+        padding: 0 1;
+        color: $warning;
+    }
+    """
 
     class Update(Replaceable):
         """The latest snapshot (current and reached items)."""
@@ -122,10 +153,12 @@ class MissionPanel(Vertical):
         yield OptionList(*options, id="mission-files")
         table = DataTable(id="mission-items", cursor_type="row", zebra_stripes=True)
         yield table
+        yield Label("", id="mission-fence")
         yield ProgressBar(total=1, id="mission-progress", show_eta=False)  # not animated
         yield Label("no mission file selected", id="mission-status")
 
     def on_mount(self) -> None:
+        self.query_one("#mission-fence", Label).display = False
         table = self.query_one(DataTable)
         for name in COLUMNS:
             table.add_column(name, key=name)
@@ -170,6 +203,9 @@ class MissionPanel(Vertical):
         table.clear()
         self.shown = mission
         self.states = {}
+        fence = self.query_one("#mission-fence", Label)
+        fence.update(fence_line(mission))
+        fence.display = bool(fence_line(mission))
         if mission is None:
             return
         for i, item in enumerate(mission.items):
@@ -221,7 +257,8 @@ class MissionPanel(Vertical):
         self.plan = message.plan
         if message.plan is not None and message.plan.mission != self.shown:
             self._show(message.plan.mission)
+            extra = fence_line(message.plan.mission)
             self._status(f"vehicle mission: {len(message.plan.mission.items)} items "
-                         "(downloaded)")
+                         "(downloaded)" + (f"; {extra}" if extra else ""))
         self.states = {}
         self._mark()

@@ -118,7 +118,8 @@ class VehiclePanel(SnapshotPanel):
         armed = Text("ARMED", style="bold red") if snap.armed else Text("disarmed", style="green")
         t.add_row("armed", armed)
         t.add_row("landed", snap.landed_state.replace("_", " ").lower())
-        t.add_row("status", snap.system_status.lower())
+        t.add_row("status", Text("initialising", style="bold yellow") if snap.initialising
+                  else snap.system_status.lower())
         t.add_row("controller", Text(snap.controller, style="bold magenta"))
         battery = fmt(snap.battery_v, ".1f", " V")
         if snap.battery_pct is not None:

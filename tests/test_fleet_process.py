@@ -1,0 +1,336 @@
+"""The real `autopilot --count 3` process: three vehicles flown at once over one shared port.
+
+The test's pymavlink ``udpin`` socket is the fleet's shared ground-station endpoint
+(``--out``); pymavlink answers whichever vehicle it heard from last, so every command
+below reaches some vehicle's socket and the fleet routes it by target_system.  The SDK
+ports (``--sdk-out``) are a free range; the listen ports are ephemeral
+(``--listen udpin:127.0.0.1:0``).  Stopped with SIGTERM, the process must exit 0.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink import mavutil  # noqa: E402
+
+from autopilot.mission.codec import mission_to_mav_items  # noqa: E402
+from autopilot.mission.geo import global_to_local, local_to_global  # noqa: E402
+from autopilot.mission.model import Home, Land, Mission, Takeoff, Waypoint  # noqa: E402
+from gcs.launch import stop as stop_process  # noqa: E402
+from tests.gcs_vehicle import free_udp_port  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SPEEDUP = 10.0
+HOME = Home()
+SPACING_M = 5.0
+ARM, TAKEOFF, SET_MODE = 400, 22, 176
+GUIDED, AUTO, LAND = 4, 3, 9
+R = mavutil.mavlink
+
+
+def free_port_range(n: int) -> int:
+    """The first of ``n`` consecutive free loopback UDP ports."""
+    for _ in range(100):
+        base = free_udp_port()
+        if base + n > 65535:
+            continue
+        socks = []
+        try:
+            for i in range(n):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("127.0.0.1", base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise AssertionError("no free range of ports")
+
+
+def vehicle_home(i: int) -> Home:
+    lat, lon = local_to_global(0.0, i * SPACING_M, HOME)
+    return Home(lat, lon, HOME.alt_m)
+
+
+class Fleet:
+    """A running ``autopilot --count N`` and one pymavlink connection on its shared port."""
+
+    def __init__(self, tmp_path: Path, count: int = 3, *extra: str) -> None:
+        self.port = free_udp_port()
+        self.sdk_base = free_port_range(count)
+        self.count = count
+        self.params_file = tmp_path / "fleet.yaml"
+        self.stderr_path = tmp_path / "fleet.err"
+        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{self.port}",
+                                               source_system=255, source_component=190,
+                                               dialect="ardupilotmega")
+        self.conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 * 1024 * 1024)
+        env = dict(os.environ, MAVLINK20="1", PYTHONUNBUFFERED="1")
+        err = self.stderr_path.open("w")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "autopilot.cli", "--count", str(count), "--speedup",
+             str(SPEEDUP), "--out", f"udpout:127.0.0.1:{self.port}", "--sdk-out",
+             f"udpout:127.0.0.1:{self.sdk_base}", "--listen", "udpin:127.0.0.1:0",
+             "--params", str(self.params_file), "--background-warmup", "none", *extra],
+            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=err, text=True)
+        err.close()
+        self.sysids = list(range(1, count + 1))
+        self.last: dict[int, dict[str, object]] = {s: {} for s in self.sysids}
+        self.reached: dict[int, list[int]] = {s: [] for s in self.sysids}
+        self.texts: dict[int, list[str]] = {s: [] for s in self.sysids}
+        ready: set[int] = set()
+        end = time.monotonic() + 120.0  # covers a compile on an empty cache
+        while ready != set(self.sysids):
+            assert time.monotonic() < end, f"not ready: {set(self.sysids) - ready}"
+            msg = self.recv(0.5)
+            if (msg is not None and msg.get_type() == "HEARTBEAT"
+                    and msg.system_status != R.MAV_STATE_BOOT):
+                ready.add(msg.get_srcSystem())
+            assert self.proc.poll() is None, self.stderr_text()
+
+    # -- receiving ------------------------------------------------------------------
+
+    def recv(self, timeout: float = 0.1):
+        msg = self.conn.recv_match(blocking=True, timeout=timeout)
+        if msg is None or msg.get_srcSystem() not in self.last:
+            return None
+        sysid, kind = msg.get_srcSystem(), msg.get_type()
+        self.last[sysid][kind] = msg
+        if kind == "STATUSTEXT":
+            self.texts[sysid].append(msg.text)
+        elif kind == "MISSION_ITEM_REACHED":
+            self.reached[sysid].append(msg.seq)
+        return msg
+
+    def wait(self, sysid: int, kind, timeout: float = 10.0, cond=lambda m: True):
+        kinds = (kind,) if isinstance(kind, str) else kind
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            msg = self.recv(0.2)
+            if (msg is not None and msg.get_srcSystem() == sysid and msg.get_type() in kinds
+                    and cond(msg)):
+                return msg
+            assert self.proc.poll() is None, self.stderr_text()
+        raise AssertionError(f"no {kinds} from sysid {sysid} within {timeout} s")
+
+    def until(self, done, timeout: float, what: str) -> None:
+        """Read telemetry until ``done()`` (a hang bound, not a pace check)."""
+        end = time.monotonic() + timeout
+        while not done():
+            assert time.monotonic() < end, what
+            self.recv(0.2)
+            assert self.proc.poll() is None, self.stderr_text()
+
+    def armed(self, sysid: int) -> bool:
+        hb = self.last[sysid].get("HEARTBEAT")
+        return bool(hb is not None and hb.base_mode & R.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    # -- sending --------------------------------------------------------------------
+
+    def command(self, sysid: int, command: int, *params: float) -> int:
+        p = list(params) + [0.0] * (7 - len(params))
+        for _ in range(3):  # a lost datagram: resend, as a ground station does
+            self.conn.mav.command_long_send(sysid, 1, command, 0, *p)
+            try:
+                return self.wait(sysid, "COMMAND_ACK", 3.0,
+                                 lambda m: m.command == command).result
+            except AssertionError:
+                continue
+        raise AssertionError(f"no COMMAND_ACK {command} from sysid {sysid}")
+
+    def upload(self, sysid: int, items) -> int:
+        mav = self.conn.mav
+        mav.mission_count_send(sysid, 1, len(items), 0)
+        while True:
+            msg = self.wait(sysid, ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"),
+                            5.0, lambda m: m.target_system == 255)
+            if msg.get_type() == "MISSION_ACK":
+                return msg.type
+            it = items[msg.seq]
+            mav.mission_item_int_send(sysid, 1, it.seq, it.frame, it.command, it.current,
+                                      it.autocontinue, it.param1, it.param2, it.param3,
+                                      it.param4, it.x, it.y, it.z, 0)
+
+    def stderr_text(self) -> str:
+        return self.stderr_path.read_text() if self.stderr_path.exists() else ""
+
+    def stop(self) -> int:
+        stop_process(self.proc, 10.0)
+        self.conn.close()
+        return self.proc.returncode
+
+
+@pytest.fixture
+def fleet(tmp_path):
+    f = Fleet(tmp_path)
+    yield f
+    assert f.stop() == 0, f.stderr_text()
+    print(f.stderr_text())  # the exit line: pacing, routing and link counters
+
+
+MISSIONS = {  # sysid -> (points north, east, alt above its own home), each different
+    1: [(4.0, 0.0, 3.0)],
+    2: [(0.0, 4.0, 3.0), (2.0, 4.0, 3.0)],
+    3: [(-3.0, -3.0, 4.0)],
+}
+
+
+def mission_items(sysid: int):
+    points = MISSIONS[sysid]
+    mission = Mission(name=f"m{sysid}", items=(
+        Takeoff(points[0][2]), *(Waypoint(n, e, a) for n, e, a in points), Land()))
+    return mission_to_mav_items(mission, vehicle_home(sysid - 1))
+
+
+def test_three_vehicles_fly_different_missions_at_once_each_addressed_by_sysid(fleet):
+    line = fleet.proc.stdout.readline()
+    assert line.startswith("autopilot: fleet of 3 tricopters")
+    for i, sysid in enumerate(fleet.sysids):  # each its own home, SPACING_M further east
+        gp = fleet.wait(sysid, "GLOBAL_POSITION_INT")
+        north, east = global_to_local(gp.lat / 1e7, gp.lon / 1e7, HOME)
+        assert abs(north) < 0.05 and east == pytest.approx(i * SPACING_M, abs=0.05)
+        assert fleet.wait(sysid, "HOME_POSITION").longitude == gp.lon
+    # A broadcast (target 0) is answered by every vehicle, whichever socket it reached.
+    fleet.conn.mav.param_request_read_send(0, 0, b"SYSID_THISMAV", -1)
+    got: dict[int, float] = {}
+
+    def all_answered() -> bool:
+        for s in fleet.sysids:
+            m = fleet.last[s].get("PARAM_VALUE")
+            if m is not None and m.param_id == "SYSID_THISMAV":
+                got[s] = m.param_value
+        return len(got) == 3
+    fleet.until(all_answered, 10.0, "not every vehicle answered the broadcast")
+    assert got == {1: 1.0, 2: 2.0, 3: 3.0}
+    # A command to sysid 2 moves sysid 2 only.
+    assert fleet.command(2, SET_MODE, 1, GUIDED) == 0
+    assert fleet.command(2, ARM, 1) == 0
+    assert fleet.command(2, TAKEOFF, 0, 0, 0, math.nan, 0, 0, 3.0) == 0
+    others_moved: list[float] = []
+
+    def climbed() -> bool:
+        for s in (1, 3):
+            pos = fleet.last[s].get("LOCAL_POSITION_NED")
+            if pos is not None:
+                others_moved.append(math.hypot(math.hypot(pos.x, pos.y), pos.z))
+            assert not fleet.armed(s), f"sysid {s} armed by a command to sysid 2"
+        pos = fleet.last[2].get("LOCAL_POSITION_NED")
+        return pos is not None and abs(-pos.z - 3.0) < 0.1
+    fleet.until(climbed, 60.0, "sysid 2 did not climb to 3 m")
+    assert others_moved and max(others_moved) < 0.01
+    assert fleet.last[1]["HEARTBEAT"].custom_mode == 0  # still STABILIZE
+    assert fleet.command(2, SET_MODE, 1, LAND) == 0
+    fleet.until(lambda: not fleet.armed(2), 60.0, "sysid 2 did not land and disarm")
+    # Different missions on all three at once.
+    items = {s: mission_items(s) for s in fleet.sysids}
+    for s in fleet.sysids:
+        assert fleet.upload(s, items[s]) == R.MAV_MISSION_ACCEPTED
+    for s in fleet.sysids:
+        assert fleet.command(s, SET_MODE, 1, AUTO) == 0
+        assert fleet.command(s, ARM, 1) == 0
+    fleet.until(lambda: all(fleet.armed(s) for s in fleet.sysids) or all(
+        len(fleet.reached[s]) > 0 for s in fleet.sysids), 30.0, "not all flying")
+    fleet.until(lambda: not any(fleet.armed(s) for s in fleet.sysids)
+                and all(len(fleet.reached[s]) == len(items[s]) for s in fleet.sysids),
+                120.0, "the missions did not all finish")
+    for s in fleet.sysids:
+        assert fleet.reached[s] == list(range(len(items[s])))
+        assert "Landed, disarmed" in fleet.texts[s]
+        pos = fleet.wait(s, "LOCAL_POSITION_NED")
+        n, e, _alt = MISSIONS[s][-1]
+        assert math.dist((pos.x, pos.y), (n, e)) < 0.3 and abs(pos.z) < 0.05, (s, pos)
+        print(f"sysid {s}: reached {fleet.reached[s]}, landed at {pos.x:.2f}, {pos.y:.2f}")
+
+
+def test_a_parameter_set_on_one_vehicle_is_saved_in_its_section_only(fleet):
+    fleet.conn.mav.param_set_send(3, 1, b"WPNAV_SPEED", 150.0, R.MAV_PARAM_TYPE_REAL32)
+    msg = fleet.wait(3, "PARAM_VALUE", 10.0, lambda m: m.param_id == "WPNAV_SPEED")
+    assert msg.param_value == 150.0
+    for s in (1, 2):
+        fleet.conn.mav.param_request_read_send(s, 1, b"WPNAV_SPEED", -1)
+        assert fleet.wait(s, "PARAM_VALUE", 10.0,
+                          lambda m: m.param_id == "WPNAV_SPEED").param_value == 100.0
+
+    def saved() -> bool:
+        try:
+            data = yaml.safe_load(fleet.params_file.read_text())
+        except FileNotFoundError:
+            return False
+        return data.get("sysid_3", {}).get("WPNAV_SPEED") == 150
+    fleet.until(saved, 10.0, "not saved")
+    assert set(yaml.safe_load(fleet.params_file.read_text())) == {"sysid_3"}
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--count", "0"], "--count must be 1..255"),
+    (["--count", "300"], "--count must be 1..255"),
+    (["--count", "3", "--sysid", "249"], "249..251"),
+])
+def test_bad_fleet_options_exit_2_with_a_clear_message(argv, words):
+    res = subprocess.run([sys.executable, "-m", "autopilot.cli", *argv], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and words in res.stderr and not res.stdout
+
+
+def test_two_fleets_on_the_same_ports_the_second_exits_2_naming_the_port(tmp_path):
+    first = Fleet(tmp_path, 2)
+    try:
+        line = first.proc.stdout.readline() + first.proc.stdout.readline()
+        assert "vehicle 0 sysid 1" in line
+        listen = line.split("listening on udpin:")[1].split(";")[0].strip()
+        host, port = listen.rsplit(":", 1)
+        res = subprocess.run(
+            [sys.executable, "-m", "autopilot.cli", "--count", "2", "--sdk-out", "none",
+             "--out", f"udpout:127.0.0.1:{free_udp_port()}", "--listen",
+             f"udpin:{host}:{port}", "--background-warmup", "none"],
+            cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2, res.stderr
+        assert "vehicle 0 (sysid 1)" in res.stderr and port in res.stderr
+        assert not res.stdout  # nothing started: no banner
+    finally:
+        assert first.stop() == 0
+
+
+@pytest.mark.interop
+async def test_mavsdk_finds_each_vehicle_on_its_sdk_port_and_all_on_the_shared_one(tmp_path):
+    import importlib.util
+
+    if importlib.util.find_spec("mavsdk") is None:
+        pytest.skip("MAVSDK-Python is not installed (pip install -e '.[interop]')")
+    try:
+        from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    except ImportError:
+        pytest.skip("needs MAVSDK-Python 4.x (the native binding with mavsdk.asyncio)")
+    fleet = Fleet(tmp_path)
+    try:
+        for i, sysid in enumerate(fleet.sysids):
+            config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+            async with Mavsdk(config) as sdk:
+                await sdk.add_any_connection(f"udpin://127.0.0.1:{fleet.sdk_base + i}")
+                system = await sdk.first_autopilot(timeout_s=30.0)
+                assert system is not None, f"MAVSDK found no autopilot on port {i}"
+                assert await system.get_system_id() == sysid
+        fleet.conn.close()  # the shared port, for MAVSDK now: every vehicle on it
+        config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        async with Mavsdk(config) as sdk:
+            await sdk.add_any_connection(f"udpin://127.0.0.1:{fleet.port}")
+            end = time.monotonic() + 30.0
+            while await sdk.system_count() < 3 and time.monotonic() < end:
+                await asyncio.sleep(0.1)
+            ids = sorted([await system.get_system_id() for system in await sdk.get_systems()])
+            assert ids == [1, 2, 3]
+    finally:
+        assert fleet.stop() == 0
