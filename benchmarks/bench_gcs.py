@@ -195,7 +195,7 @@ def key_latencies(term: Terminal, n: int) -> list[float]:
 
 def has_count_option() -> bool:
     """True if `autopilot` takes --count N (many vehicles in one process)."""
-    out = subprocess.run([sys.executable, "-m", "autopilot.cli", "--help"], cwd=ROOT,
+    out = subprocess.run([sys.executable, "-m", "autopilot.cli", "run", "--help"], cwd=ROOT,
                          capture_output=True, text=True, timeout=60).stdout
     return "--count" in out
 
@@ -207,7 +207,9 @@ def start_vehicles(n: int, port: int, speedup: float) -> list[subprocess.Popen]:
     quiet = dict(cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     if has_count_option():
         print(f"vehicles: one `autopilot --count {n}` process")
-        return [subprocess.Popen([*common, "--count", str(n)], **quiet)]
+        return [subprocess.Popen([*common, "--count", str(n), "--spacing-m", "10",
+                                  "--listen", "udpin:127.0.0.1:0", "--sdk-out", "none"],
+                                 **quiet)]
     print(f"vehicles: {n} `autopilot --sysid i` processes (no --count option yet)")
     lat, lon, alt = 47.397742, 8.545594, 488.0
     step = 10.0 / (111_320.0 * 0.6768)  # 10 m of longitude at this latitude
