@@ -39,6 +39,7 @@ from autopilot.link.peers import PeerPolicy
 from autopilot.link.transport import UdpLinks
 from gcs.events import FleetEvent, LinkEvent, LogEvent, PlanEvent, SnapshotEvent
 from gcs.link import DEFAULT_URL, Message, Transport, VehicleLink
+from gcs.stepped import SteppedLink
 from gcs.tlog import TlogWriter
 from gcs.vehicle_state import Snapshot
 
@@ -119,8 +120,10 @@ class _Route:
         pass
 
 
-class FleetLink:
+class FleetLink(SteppedLink):
     """The GCS's link to every vehicle on one transport (see module doc). Times in s."""
+
+    _thread_name = "gcs-fleet"
 
     def __init__(
         self,
@@ -159,6 +162,8 @@ class FleetLink:
         self._snapshots: dict[int, Snapshot] = {}
         self._events: list[LinkEvent] = []
         self._listeners: list[Callable[[LinkEvent], None]] = []
+        self._broken_listeners: set[int] = set()  # id()s of listeners that raised
+        self.listener_errors = 0  # exceptions raised by listeners
         self._next_fleet_s = -1.0
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -281,29 +286,9 @@ class FleetLink:
 
     # ---- lifetime ------------------------------------------------------------------
 
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
-
-    def start(self) -> None:
-        """Run ``step`` on a daemon thread until ``stop``."""
-        if self.running:
-            return
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="gcs-fleet", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            self.step()
-            self._stop.wait(self._idle_s)
-
     def stop(self) -> None:
         """Stop the thread, every vehicle's link, the transport and the tlog."""
-        self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=2.0)
-        self._thread = None
+        self._stop_thread()
         with self._lock:
             if self._closed:
                 return
@@ -330,12 +315,7 @@ class FleetLink:
             replay.append(self._fleet_event())
         for event in replay:
             self._deliver(listener, event)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if listener in self._listeners:
-                    self._listeners.remove(listener)
-        return unsubscribe
+        return self._unsubscriber(listener)
 
     # ---- the round -----------------------------------------------------------------
 
@@ -439,28 +419,7 @@ class FleetLink:
             for listener in listeners:
                 self._deliver(listener, event)
 
-    def _deliver(self, listener: Callable[[Any], None], event: Any) -> None:
-        try:
-            listener(event)
-        except Exception:  # a broken listener must not stop the link (as VehicleLink)
-            import logging
-
-            logging.getLogger("gcs.link").exception("gcs fleet listener %r raised", listener)
-
     # ---- waiting -------------------------------------------------------------------
-
-    def wait_until(self, predicate: Callable[[], bool], timeout_s: float,
-                   poll_s: float = 0.005) -> bool:
-        """Wait (stepping the fleet if no thread runs it) until ``predicate()``."""
-        end = self._clock() + timeout_s
-        while True:
-            if predicate():
-                return True
-            if self._clock() >= end:
-                return False
-            if not self.running:
-                self.step()
-            time.sleep(poll_s)
 
     def wait_connected(self, timeout_s: float) -> bool:
         """Wait until the active vehicle is connected."""

@@ -55,6 +55,7 @@ from gcs.link_transfers import MissionTransfers, Transfer
 from gcs.mission_plan import UploadPlan
 from gcs.params import ParamClient, ParamEntry
 from gcs.statustext import StatusTextAssembler
+from gcs.stepped import SteppedLink
 from gcs.tlog import TlogWriter
 from gcs.vehicle_state import Snapshot, VehicleState
 
@@ -75,7 +76,7 @@ class Transport(Protocol):
     def close(self) -> None: ...
 
 
-class VehicleLink(LinkCommands, MissionTransfers):
+class VehicleLink(SteppedLink, LinkCommands, MissionTransfers):
     """GCS side of every protocol (see module doc). Times in s, ``now_s`` monotonic."""
 
     def __init__(
@@ -157,29 +158,9 @@ class VehicleLink(LinkCommands, MissionTransfers):
         """The transport's traffic counters (``LinkStats``), None for a fake transport."""
         return getattr(self._transport, "stats", None)
 
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
-
-    def start(self) -> None:
-        """Run ``step`` on a daemon thread until ``stop``."""
-        if self.running:
-            return
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="gcs-link", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            self.step()
-            self._stop.wait(self._idle_s)
-
     def stop(self) -> None:
         """Stop the thread (if any), close the transport and the tlog."""
-        self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=2.0)
-        self._thread = None
+        self._stop_thread()
         with self._lock:
             if not self._closed:
                 self._closed = True
@@ -199,12 +180,7 @@ class VehicleLink(LinkCommands, MissionTransfers):
             replay: list[LinkEvent] = [*self._log_history, SnapshotEvent(self._snapshot)]
         for event in replay:
             self._deliver(listener, event)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if listener in self._listeners:
-                    self._listeners.remove(listener)
-        return unsubscribe
+        return self._unsubscriber(listener)
 
     # ---- the round -----------------------------------------------------------------
 
@@ -228,20 +204,6 @@ class VehicleLink(LinkCommands, MissionTransfers):
         for event in events:
             for listener in listeners:
                 self._deliver(listener, event)
-
-    def _deliver(self, listener: Callable[[LinkEvent], None], event: LinkEvent) -> None:
-        """Call ``listener(event)``; an exception is counted, and the first of each
-        listener logged with its traceback (a broken listener must not stop the link)."""
-        try:
-            listener(event)
-        except Exception:
-            with self._lock:
-                self.listener_errors += 1
-                first = id(listener) not in self._broken_listeners
-                self._broken_listeners.add(id(listener))
-            if first:
-                logger.exception("gcs link listener %r raised on %s (logged once; counted "
-                                 "in listener_errors)", listener, type(event).__name__)
 
     def _emit(self, event: LinkEvent) -> None:
         self._events.append(event)
@@ -402,19 +364,6 @@ class VehicleLink(LinkCommands, MissionTransfers):
         return self.state.snapshot(
             now, streaming=self.runner is not None and self.runner.active,
             tlog_path=str(self.tlog_path) if self.tlog_path else None)
-
-    def wait_until(self, predicate: Callable[[], bool], timeout_s: float,
-                   poll_s: float = 0.005) -> bool:
-        """Wait (stepping the link if no thread runs it) until ``predicate()``; True if so."""
-        end = self._clock() + timeout_s
-        while True:
-            if predicate():
-                return True
-            if self._clock() >= end:
-                return False
-            if not self.running:
-                self.step()
-            time.sleep(poll_s)
 
     def wait_connected(self, timeout_s: float) -> bool:
         return self.wait_until(lambda: self.state.connected(self._clock()), timeout_s)
