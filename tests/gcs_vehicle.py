@@ -29,6 +29,27 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+def free_port_range(n: int) -> int:
+    """The first of ``n`` consecutive free loopback UDP ports."""
+    for _ in range(100):
+        base = free_udp_port()
+        if base + n > 65535:
+            continue
+        socks = []
+        try:
+            for i in range(n):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("127.0.0.1", base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise AssertionError("no free range of ports")
+
+
 class Autopilot:
     """`autopilot --speedup N --out udpout:127.0.0.1:PORT [EXTRA...]` as a child process."""
 

@@ -30,6 +30,7 @@ from autopilot.mavlink.vehicle_protocol import VehicleProtocol
 from autopilot.mission.geo import global_to_local
 from autopilot.mission.model import Home
 from autopilot.vehicle.vehicle import Vehicle
+from tests.gcs_vehicle import free_port_range, free_udp_port
 from tests.test_first_start import StandInReadiness
 from tests.test_realtime import Clock, FakeLinks
 
@@ -254,37 +255,14 @@ def test_bad_fleet_options_are_refused_before_any_socket(argv, words):
         build_app(args_of(*argv), list(argv))
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def fleet_argv(tmp_path, base: int, *extra: str) -> list[str]:
-    return ["--count", "3", "--out", f"udpout:127.0.0.1:{free_port()}", "--sdk-out", "none",
+    return ["--count", "3", "--out", f"udpout:127.0.0.1:{free_udp_port()}",
+            "--sdk-out", "none",
             "--listen", f"udpin:127.0.0.1:{base}", "--background-warmup", "none", *extra]
 
 
-def consecutive_free_ports(n: int) -> int:
-    for _ in range(50):
-        base = free_port()
-        try:
-            socks = []
-            for i in range(n):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("127.0.0.1", base + i))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-    raise AssertionError("no free port range")
-
-
 def test_a_port_in_use_names_the_vehicle_and_closes_every_socket_opened(tmp_path):
-    base = consecutive_free_ports(3)
+    base = free_port_range(3)
     blocker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     blocker.bind(("127.0.0.1", base + 1))  # vehicle 1's listen port: another fleet's
     try:
@@ -298,7 +276,7 @@ def test_a_port_in_use_names_the_vehicle_and_closes_every_socket_opened(tmp_path
 
 
 def test_the_fleet_app_has_homes_east_sysids_and_one_banner_line_each(tmp_path):
-    base = consecutive_free_ports(3)
+    base = free_port_range(3)
     argv = fleet_argv(tmp_path, base, "--sysid", "4", "--spacing-m", "7")
     app = build_app(args_of(*argv), argv)
     try:
@@ -356,7 +334,7 @@ def test_one_vehicles_gains_section_leaves_the_next_vehicles_gains_shipped(tmp_p
     # vehicle 1's section must not become vehicle 2's starting point.
     path = tmp_path / "fleet.yaml"
     path.write_text("sysid_1:\n  PID_X_KP: 3.25\n")
-    argv = fleet_argv(tmp_path, consecutive_free_ports(3), "--params", str(path))
+    argv = fleet_argv(tmp_path, free_port_range(3), "--params", str(path))
     app = build_app(args_of(*argv), argv)
     try:
         shipped = default_gains("pid").get("x", "kp")
@@ -372,7 +350,7 @@ def test_each_vehicle_of_a_fleet_restores_and_saves_only_its_section(tmp_path):
     path = tmp_path / "fleet.yaml"
     path.write_text("sysid_2:\n  WPNAV_SPEED: 250\n  SYSID_THISMAV: 7\n"
                     "sysid_8:\n  WPNAV_SPEED: 120\n")
-    base = consecutive_free_ports(3)
+    base = free_port_range(3)
     argv = fleet_argv(tmp_path, base, "--params", str(path))
     app = build_app(args_of(*argv), argv)
     try:

@@ -28,7 +28,7 @@ from autopilot.mission.codec import mission_to_mav_items  # noqa: E402
 from autopilot.mission.geo import global_to_local, local_to_global  # noqa: E402
 from autopilot.mission.model import Home, Land, Mission, Takeoff, Waypoint  # noqa: E402
 from gcs.launch import stop as stop_process  # noqa: E402
-from tests.gcs_vehicle import free_udp_port  # noqa: E402
+from tests.gcs_vehicle import free_port_range, free_udp_port  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEEDUP = 10.0
@@ -37,27 +37,6 @@ SPACING_M = 5.0
 ARM, TAKEOFF, SET_MODE = 400, 22, 176
 GUIDED, AUTO, LAND = 4, 3, 9
 R = mavutil.mavlink
-
-
-def free_port_range(n: int) -> int:
-    """The first of ``n`` consecutive free loopback UDP ports."""
-    for _ in range(100):
-        base = free_udp_port()
-        if base + n > 65535:
-            continue
-        socks = []
-        try:
-            for i in range(n):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("127.0.0.1", base + i))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-    raise AssertionError("no free range of ports")
 
 
 def vehicle_home(i: int) -> Home:
