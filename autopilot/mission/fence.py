@@ -53,6 +53,7 @@ from autopilot.mission.areas import (  # noqa: F401  (re-exported: the model liv
     rtl_item,
     with_rtl,
 )
+from autopilot.mission.codec import ABSOLUTE_FRAMES, FRAME_GLOBAL_RELATIVE_ALT, RELATIVE_FRAMES
 from autopilot.mission.geo import deg_to_e7, e7_to_deg, global_to_local, local_to_global
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
@@ -65,9 +66,6 @@ CMD_FENCE_CIRCLE_INCLUSION = 5003
 CMD_FENCE_CIRCLE_EXCLUSION = 5004
 CMD_RALLY_POINT = 5100
 FENCE_COMMANDS = frozenset({5000, 5001, 5002, 5003, 5004})
-FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT = 0, 3
-ABSOLUTE_FRAMES = (0, 5)
-RELATIVE_FRAMES = (3, 6)
 
 
 # --------------------------------------------------------------------------- MAVLink items
