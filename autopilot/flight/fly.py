@@ -6,7 +6,7 @@ land.  The result holds the time series and the metrics of ``autopilot fly``.
 
 A mission with a geofence flies it enforced (FENCE_ENABLE 1 and ArduCopter's other FENCE_*
 defaults unless ``fence_settings`` says otherwise): the position is checked after every
-chunk (chunks of at most ``FENCE_CHUNK_S``) with ``autopilot.mission.areas.breaches``, the
+chunk (chunks of at most ``FENCE_CHUNK_S``) with ``autopilot.mission.areas.BreachWatch``, the
 check the vehicle makes, and a new breach is recorded (``fence_breaches``, ArduPilot's
 text) and answered with FENCE_ACTION's recovery: an RTL to the nearest rally point or home
 (RALLY_* rule, as the vehicle) or a landing.  The mission's own RTL items go to the rally
@@ -42,10 +42,10 @@ from autopilot.metrics.tracking import tracking_metrics
 from autopilot.mission.areas import (
     ACTION_LAND,
     ACTION_RTL,
+    BreachWatch,
     FenceSettings,
     RallySettings,
-    breach_text,
-    breaches,
+    breach_message,
     rtl_item,
     with_rtl,
 )
@@ -103,8 +103,7 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
     fs = fence_settings or FenceSettings(enable=1 if mission.fence is not None else 0)
     rtl = rtl_item(mission.rally, rally_settings or RallySettings(), fs)
     mission = with_rtl(mission, rtl)
-    watch = fs.enable != 0
-    breached = 0
+    watch = BreachWatch() if fs.enable != 0 else None
     nav = Navigator(mission, nav_settings)
     if max_time_s is None:
         max_time_s = default_time_limit(mission)
@@ -121,7 +120,7 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
             reason = "done"
             break
         chunk = advance_chunk(nav, flight, t_end,
-                              max_chunk_s=FENCE_CHUNK_S if watch else MAX_CHUNK_S)
+                              max_chunk_s=FENCE_CHUNK_S if watch is not None else MAX_CHUNK_S)
         logs.append(chunk.result.log)
         refs.append(chunk.ref)
         times.append(chunk.t_s)
@@ -129,12 +128,11 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
             reason = "diverged"
             break
         events += chunk.events
-        if watch and not chunk.landed:
+        if watch is not None and not chunk.landed:
             n, e, d = (float(v) for v in flight.pos_ned)
-            now = breaches(n, e, -d, mission.fence, fs, breached)
-            new, breached = now & ~breached, now
+            new = watch.check(n, e, -d, mission.fence, fs)
             if new and not nav.landing:
-                text = f"{breach_text(new)} breached"
+                text = breach_message(new)
                 recovery = {ACTION_RTL: rtl, ACTION_LAND: Land()}.get(fs.recovery)
                 if recovery is not None and nav.mission.name != "fence recovery":
                     nav = Navigator(Mission("fence recovery", (recovery,),

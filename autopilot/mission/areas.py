@@ -212,6 +212,28 @@ def _outside_areas(north_m: float, east_m: float, fence: Geofence, margin_m: flo
     return False
 
 
+class BreachWatch:
+    """The fences breached at the last check, kept between checks so that ``breaches``'
+    hysteresis applies and a breach counts once, when it begins (the vehicle's fence
+    monitor and the offline flyer both watch with it)."""
+
+    def __init__(self) -> None:
+        self.breached = 0
+
+    def check(self, north_m: float, east_m: float, alt_m: float, fence: Geofence | None,
+              settings: FenceSettings) -> int:
+        """The fences (FENCE_TYPE bits) newly breached at this position; 0 if none."""
+        now = breaches(north_m, east_m, alt_m, fence, settings, self.breached)
+        new = now & ~self.breached
+        self.breached = now
+        return new
+
+
+def breach_message(mask: int) -> str:
+    """ArduPilot's STATUSTEXT for new breaches: 'Max Alt fence breached'."""
+    return f"{breach_text(mask)} breached"
+
+
 def breach_text(mask: int) -> str:
     """ArduPilot's wording for breached fences: 'Max Alt fence', 'Circle and Polygon
     fences'."""

@@ -18,10 +18,10 @@ from autopilot.mission.areas import (
     ACTION_LAND,
     ACTION_RTL,
     BREACH_ALT_MAX,
+    BreachWatch,
     FenceSettings,
     Geofence,
-    breach_text,
-    breaches,
+    breach_message,
 )
 from autopilot.vehicle.modes import Mode
 
@@ -43,24 +43,27 @@ class FenceMonitor:
     """Breach state between checks (see the module docstring)."""
 
     def __init__(self) -> None:
-        self.breached = 0
+        self._watch = BreachWatch()
         self.count = 0
         self.last_breach_s = 0.0
+
+    @property
+    def breached(self) -> int:
+        """The fences (FENCE_TYPE bits) breached at the last check."""
+        return self._watch.breached
 
     def check(self, t_s: float, north_m: float, east_m: float, alt_m: float,
               fence: Geofence | None, settings: FenceSettings, airborne: bool,
               mode: Mode) -> Breach | None:
         """Check the position at ``t_s``; a ``Breach`` when a fence is newly breached."""
-        now = breaches(north_m, east_m, alt_m, fence, settings, self.breached)
-        new = now & ~self.breached
-        self.breached = now
+        new = self._watch.check(north_m, east_m, alt_m, fence, settings)
         if not new:
             return None
         self.count = min(self.count + 1, 65535)
         self.last_breach_s = t_s
         if not airborne:
             return Breach(new, "", None)  # ArduCopter stays silent on the ground
-        return Breach(new, f"{breach_text(new)} breached", recovery_mode(settings, mode))
+        return Breach(new, breach_message(new), recovery_mode(settings, mode))
 
     @property
     def breach_type(self) -> int:
