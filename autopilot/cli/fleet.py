@@ -59,9 +59,11 @@ from typing import TYPE_CHECKING
 from autopilot.cli.realtime import (
     DEFAULT_MAX_CATCHUP_S,
     DEFAULT_TICK_S,
-    MAX_SLICE_S,
     LoopStats,
     RealtimeLoop,
+    backlog_to_drop,
+    late_after_s,
+    next_wake_s,
 )
 
 if TYPE_CHECKING:
@@ -140,21 +142,18 @@ class FleetLoop:
 
     def slot_s(self) -> float:
         """The shortest slice (s) of any vehicle: its fastest stream, at most MAX_SLICE_S."""
-        return min(min(MAX_SLICE_S, m.protocol.min_stream_interval_s()) for m in self.members)
+        return min(m.slot_s() for m in self.members)
 
     def next_wake(self, now: float) -> float:
         """Wall time of the next pass: the earliest stream slot of any vehicle when slots
         are further apart than a tick (low speedups), else the next tick."""
         assert self._wall0 is not None
-        slot_s = self.slot_s()
-        if slot_s / self.speedup >= self.tick_s:
-            sim_next = (math.floor(self.t_min_s() / slot_s + 1e-6) + 1) * slot_s
-            return self._wall0 + (sim_next - self._sim0) / self.speedup
-        return self._wall0 + (math.floor((now - self._wall0) / self.tick_s) + 1) * self.tick_s
+        return next_wake_s(now, self._wall0, self._sim0, self.t_min_s(), self.slot_s(),
+                           self.speedup, self.tick_s)
 
     def late_after_s(self) -> float:
         """Wall lag (s) beyond which a pass is late: two pass intervals (tick or slot)."""
-        return 2.0 * max(self.tick_s, self.slot_s() / self.speedup)
+        return late_after_s(self.slot_s(), self.speedup, self.tick_s)
 
     # -- running ------------------------------------------------------------------------
 
@@ -230,17 +229,10 @@ class FleetLoop:
 
     def advance(self, target_s: float) -> None:
         """Fly every vehicle to ``target_s``, one slice at a time, the furthest behind first."""
-        t_min = self.t_min_s()
-        behind = target_s - t_min
-        self.stats.max_behind_s = max(self.stats.max_behind_s, behind / self.speedup)
-        if behind / self.speedup > self.late_after_s():
-            self.stats.late_passes += 1
-        limit = self.max_catchup_s * self.speedup
-        if behind > limit:  # too far behind: drop the backlog, for every vehicle alike
-            self.stats.resyncs += 1
-            self.stats.dropped_sim_s += behind - limit
-            self._sim0 -= behind - limit
-            target_s = t_min + limit
+        drop = backlog_to_drop(self.stats, target_s - self.t_min_s(), self.speedup,
+                               self.max_catchup_s, self.late_after_s())
+        self._sim0 -= drop  # too far behind: the backlog is dropped, for every vehicle alike
+        target_s -= drop
         heap: list[tuple[float, int]] = []
         k_targets: list[int] = []
         for i, member in enumerate(self.members):

@@ -74,6 +74,37 @@ class LoopStats:
     handler_errors: int = 0
 
 
+def next_wake_s(now: float, wall0: float, sim0: float, t_sim: float, slot_s: float,
+                speedup: float, tick_s: float) -> float:
+    """Wall time of the next pass: the next stream slot (every ``slot_s`` of simulated
+    time, from ``t_sim``) when slots are further apart than a tick (low speedups), else
+    the next tick.  ``wall0``/``sim0``: where the pacing started (wall s, simulated s)."""
+    if slot_s / speedup >= tick_s:
+        sim_next = (math.floor(t_sim / slot_s + 1e-6) + 1) * slot_s
+        return wall0 + (sim_next - sim0) / speedup
+    return wall0 + (math.floor((now - wall0) / tick_s) + 1) * tick_s
+
+
+def late_after_s(slot_s: float, speedup: float, tick_s: float) -> float:
+    """Wall lag (s) beyond which a pass is late: two pass intervals (tick or slot)."""
+    return 2.0 * max(tick_s, slot_s / speedup)
+
+
+def backlog_to_drop(stats: LoopStats, behind_s: float, speedup: float,
+                    max_catchup_s: float, late_s: float) -> float:
+    """Count a pass ``behind_s`` simulated seconds behind (its lag, a late pass, a
+    resync) and return the simulated seconds to give up (0 within ``max_catchup_s``)."""
+    stats.max_behind_s = max(stats.max_behind_s, behind_s / speedup)
+    if behind_s / speedup > late_s:
+        stats.late_passes += 1
+    drop = behind_s - max_catchup_s * speedup
+    if drop <= 0:
+        return 0.0
+    stats.resyncs += 1
+    stats.dropped_sim_s += drop
+    return drop
+
+
 class RealtimeLoop:
     """Runs a ``VehicleProtocol`` over ``UdpLinks`` in (scaled) real time."""
 
@@ -125,16 +156,16 @@ class RealtimeLoop:
         """Wall time of the next pass: the next stream slot when slots are further apart
         than a tick (low speedups), else the next tick."""
         assert self._wall0 is not None
-        slot_s = min(MAX_SLICE_S, self.protocol.min_stream_interval_s())
-        if slot_s / self.speedup >= self.tick_s:
-            sim_next = (math.floor(self.vehicle.t_s / slot_s + 1e-6) + 1) * slot_s
-            return self._wall0 + (sim_next - self._sim0) / self.speedup
-        return self._wall0 + (math.floor((now - self._wall0) / self.tick_s) + 1) * self.tick_s
+        return next_wake_s(now, self._wall0, self._sim0, self.vehicle.t_s, self.slot_s(),
+                           self.speedup, self.tick_s)
+
+    def slot_s(self) -> float:
+        """The slice (s): the fastest stream's interval, at most MAX_SLICE_S."""
+        return min(MAX_SLICE_S, self.protocol.min_stream_interval_s())
 
     def late_after_s(self) -> float:
         """Wall lag (s) beyond which a pass is late: two pass intervals (tick or slot)."""
-        slot_s = min(MAX_SLICE_S, self.protocol.min_stream_interval_s())
-        return 2.0 * max(self.tick_s, slot_s / self.speedup)
+        return late_after_s(self.slot_s(), self.speedup, self.tick_s)
 
     def run_pass(self) -> None:
         """One pass: advance simulated time, then receive and answer."""
@@ -185,16 +216,10 @@ class RealtimeLoop:
         """Fly to ``target_s`` in stream-sized slices, polling and sending after each."""
         v = self.vehicle
         dt = v.flight.dt_s
-        behind = target_s - v.t_s
-        self.stats.max_behind_s = max(self.stats.max_behind_s, behind / self.speedup)
-        if behind / self.speedup > self.late_after_s():
-            self.stats.late_passes += 1
-        limit = self.max_catchup_s * self.speedup
-        if behind > limit:  # too far behind: drop the backlog
-            self.stats.resyncs += 1
-            self.stats.dropped_sim_s += behind - limit
-            self._sim0 -= behind - limit
-            target_s = v.t_s + limit
+        drop = backlog_to_drop(self.stats, target_s - v.t_s, self.speedup,
+                               self.max_catchup_s, self.late_after_s())
+        self._sim0 -= drop  # too far behind: the backlog is dropped
+        target_s -= drop
         k_target = int(math.floor(target_s / dt + 1e-6))
         if not self.step_slice(k_target):
             self.send(self.protocol.poll(v.t_s))
@@ -205,7 +230,7 @@ class RealtimeLoop:
     def slice_k(self) -> int:
         """Control periods per slice: the fastest stream's interval, at most MAX_SLICE_S."""
         dt = self.vehicle.flight.dt_s
-        return max(1, int(round(min(MAX_SLICE_S, self.protocol.min_stream_interval_s()) / dt)))
+        return max(1, int(round(self.slot_s() / dt)))
 
     def step_slice(self, k_target: int) -> bool:
         """Fly one slice towards control period ``k_target`` (ending on a stream slot),
