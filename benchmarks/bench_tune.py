@@ -4,6 +4,7 @@
                                               [--stage-runs 1] [--skip-stage] [--robust]
                                               [--compare-ceilings]
                                               [--compile-order {calls,pytest}]
+                                              [--controllers pid,ibsm]
 
 Stages run with fixed bounds (``max_widenings=0``), so each measures the same work.
 A *particle-step* is one control period (2 ms, two RK4 plant steps) of one particle.
@@ -16,8 +17,8 @@ patience, paper plant only; ``--robust`` adds the default full-plant robustness 
 particle to the end).  Target: 60 s per stage.
 
 ``--compile-order calls|pytest`` instead flies the paper-configuration stage of every
-registered controller (``--robust-plant none``, swarm 30, 10 s at 500 Hz,
-``--stage-iterations``) in child processes, each on a fresh ``NUMBA_CACHE_DIR``:
+registered controller, or of ``--controllers`` (``--robust-plant none``, swarm 30, 10 s
+at 500 Hz, ``--stage-iterations``), in child processes, each on a fresh ``NUMBA_CACHE_DIR``:
 "fresh" compiles for the stage alone; "after tests" first compiles the plain-Python
 entries with integer plant kinds (``calls``: the integrator, ground contact, a logged
 step flight, in the child; ``pytest``: ``pytest tests/test_plant.py tests/test_fly.py``
@@ -48,7 +49,7 @@ from autopilot.control.layout import C_G, C_MASS, CTRL_STATE_SIZE, MEAS_SIZE
 from autopilot.tuning.pso import PsoSettings, minimise
 from autopilot.tuning.step_tests import experiment_costs, make_experiment, stage_indices
 from autopilot.tuning.tune import TuneSettings, stage_bounds, tune
-from sim.integrate import make_workspace, rk4_step_full, rk4_step_paper
+from sim.integrate import rk4_step_full, rk4_step_paper
 from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.params import SimParams
 
@@ -83,14 +84,13 @@ def _plant_only(kind: int, x0: np.ndarray, u: np.ndarray, pp: np.ndarray, n: int
                 n_sub: int, dt: float) -> float:
     """n control periods of plant integration alone (held input)."""
     x = x0.copy()
-    ws = make_workspace(x.shape[0])
     wind = np.zeros(3)
     for _ in range(n):
         for _ in range(n_sub):
             if kind == PLANT_PAPER:  # as closed_loop_step calls them
-                rk4_step_paper(x, u, wind, pp, dt, ws)
+                rk4_step_paper(x, u, wind, pp, dt)
             else:
-                rk4_step_full(x, u, wind, pp, dt, ws)
+                rk4_step_full(x, u, wind, pp, dt)
     return x[2]
 
 
@@ -213,7 +213,7 @@ def prime_plain_calls() -> None:
         x[2] = -5.0
         if kind == PLANT_FULL:
             x[6] = 1.0
-        rk4_step(int(kind), x, np.zeros(4), np.zeros(3), pp, 1e-3, make_workspace(n))
+        rk4_step(int(kind), x, np.zeros(4), np.zeros(3), pp, 1e-3)
         ground_contact(int(kind), x)
     for plant in ("paper", "full"):
         exp = make_experiment("inner", registry.DEFAULT, plant)
@@ -254,13 +254,14 @@ def _run_child(ctrl: str, iterations: int, prime: str) -> dict[str, object]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bench_compile_order(iterations: int, runs: int, prime: str) -> None:
+def bench_compile_order(iterations: int, runs: int, prime: str,
+                        controllers: list[str]) -> None:
     """Fresh cache against plain-Python entries compiled first, per controller."""
     after = "after tests" if prime == "pytest" else "after plain calls"
     print(f"\npaper-configuration stage (robust-plant none, swarm {SWARM}, {iterations} "
           f"iterations, 10 s at 500 Hz), fresh cache vs {after} ({prime}); "
           f"medians of {runs}, M particle-steps/s:")
-    for ctrl in registry.names():
+    for ctrl in controllers:
         fresh: list[dict[str, object]] = []
         primed: list[dict[str, object]] = []
         for _ in range(runs):
@@ -292,6 +293,8 @@ def main() -> None:
                    help="also time each stage without the personal-best ceilings")
     p.add_argument("--compile-order", choices=("calls", "pytest"),
                    help="only the fresh-cache vs compiled-first stage comparison")
+    p.add_argument("--controllers", default=",".join(registry.names()),
+                   help="with --compile-order: comma-separated (default every registered)")
     p.add_argument("--child-stage", help=argparse.SUPPRESS)
     p.add_argument("--prime", default="none", help=argparse.SUPPRESS)
     a = p.parse_args()
@@ -301,7 +304,8 @@ def main() -> None:
     if a.compile_order:
         print(f"numba: {numba.config.NUMBA_NUM_THREADS} threads; load average "
               f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-        bench_compile_order(a.stage_iterations, a.stage_runs, a.compile_order)
+        bench_compile_order(a.stage_iterations, a.stage_runs, a.compile_order,
+                            [c for c in a.controllers.split(",") if c])
         return
     bench_batch(a.repeats)
     print(f"numba: {numba.config.NUMBA_NUM_THREADS} threads, {numba.threading_layer()} layer")

@@ -75,7 +75,10 @@ def kernel(fn: Callable[..., Any] | None = None, *, parallel: bool = False,
     which costs more than the plant derivative itself (RK4 step of the full plant 340 ns
     called, 165 ns inlined).  Use it for the small functions called several times per
     plant step.  Not for whole RK4 steps: inlining ``rk4_step_paper`` into the closed
-    loop measured 617 against 444 ns per control period (paper plant, PID, one thread).
+    loop measured 617 against 444 ns per control period (paper plant, PID, one thread)
+    while the stages were array rows; with them in scalars it is about 20 % faster on
+    the full plant but takes 2-2.5x as long to compile (numba inlines both plants' step
+    before it prunes the other one): 37-57 s an entry instead of 19-23 s.
     """
     options = dict(cache=True, error_model="numpy", fastmath=set(FASTMATH_FLAGS),
                    parallel=parallel, inline="always" if inline else "never")

@@ -56,28 +56,27 @@ def body_rates_to_euler_rates(roll: float, pitch: float, p: float, q: float,
 
 
 @kernel(inline=True)
-def rigid_body_derivative(x: np.ndarray, fx: float, fy: float, fz: float, tx: float,
-                          ty: float, tz: float, wind_ned: np.ndarray, mass: float,
-                          ixx: float, iyy: float, izz: float, gravity: float, drag: float,
-                          out: np.ndarray) -> None:
-    """6-DOF Newton-Euler derivative of slots 0..12 of a full-plant state.
+def rigid_body_rates(s: tuple, fx: float, fy: float, fz: float, tx: float, ty: float,
+                     tz: float, wind_ned: np.ndarray, mass: float, ixx: float, iyy: float,
+                     izz: float, gravity: float, drag: float) -> tuple:
+    """6-DOF Newton-Euler: d/dt of (vel_ned 3, quat 4, rates_body 3), a 10-tuple.
 
+    ``s`` holds a full-plant state from slot 3 on (vel_ned, quat, rates_body, ...).
     Force (fx, fy, fz) N and torque (tx, ty, tz) N m in body FRD; drag acts on the
-    air-relative velocity.  Scalars rather than arrays: no temporary views per call.
+    air-relative velocity.  Scalars in and out, so an RK4 step keeps its stages in
+    registers.
     """
-    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
-    p, q, r = x[10], x[11], x[12]
+    v0, v1, v2 = s[0], s[1], s[2]
+    q0, q1, q2, q3 = s[3], s[4], s[5], s[6]
+    p, q, r = s[7], s[8], s[9]
     n0, n1, n2 = quat_rotate(q0, q1, q2, q3, fx, fy, fz)
-    out[0] = x[3]
-    out[1] = x[4]
-    out[2] = x[5]
-    out[3] = (n0 - drag * (x[3] - wind_ned[0])) / mass
-    out[4] = (n1 - drag * (x[4] - wind_ned[1])) / mass
-    out[5] = (n2 - drag * (x[5] - wind_ned[2])) / mass + gravity
-    out[6] = 0.5 * (-q1 * p - q2 * q - q3 * r)
-    out[7] = 0.5 * (q0 * p + q2 * r - q3 * q)
-    out[8] = 0.5 * (q0 * q - q1 * r + q3 * p)
-    out[9] = 0.5 * (q0 * r + q1 * q - q2 * p)
-    out[10] = (tx - (izz - iyy) * q * r) / ixx
-    out[11] = (ty - (ixx - izz) * p * r) / iyy
-    out[12] = (tz - (iyy - ixx) * p * q) / izz
+    return ((n0 - drag * (v0 - wind_ned[0])) / mass,
+            (n1 - drag * (v1 - wind_ned[1])) / mass,
+            (n2 - drag * (v2 - wind_ned[2])) / mass + gravity,
+            0.5 * (-q1 * p - q2 * q - q3 * r),
+            0.5 * (q0 * p + q2 * r - q3 * q),
+            0.5 * (q0 * q - q1 * r + q3 * p),
+            0.5 * (q0 * r + q1 * q - q2 * p),
+            (tx - (izz - iyy) * q * r) / ixx,
+            (ty - (ixx - izz) * p * r) / iyy,
+            (tz - (iyy - ixx) * p * q) / izz)

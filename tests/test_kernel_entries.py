@@ -17,7 +17,7 @@ import pytest
 
 from autopilot.control.allocation import hover_trim, mix, unmix
 from autopilot.control.gains import ControlSettings, pack_control_settings
-from sim.integrate import make_workspace, rk4_step, rk4_step_full, rk4_step_paper
+from sim.integrate import rk4_step, rk4_step_full, rk4_step_paper
 from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.params import SimParams, pack_plant_params
 
@@ -52,11 +52,10 @@ def test_per_plant_entry_gives_the_generic_entrys_numbers(kind):
     x0, u = _start(kind)
     wind = np.array([2.0, -1.0, 0.0])
     a, b = x0.copy(), x0.copy()
-    wa, wb = make_workspace(a.shape[0]), make_workspace(b.shape[0])
     landed = False
     for _ in range(2000):
-        ra = rk4_step(kind, a, u * 0.5, wind, pp, 1e-3, wa)
-        rb = entry(b, u * 0.5, wind, pp, 1e-3, wb)
+        ra = rk4_step(kind, a, u * 0.5, wind, pp, 1e-3)
+        rb = entry(b, u * 0.5, wind, pp, 1e-3)
         assert ra == rb
         landed |= ra
     assert landed
@@ -69,7 +68,7 @@ def test_closed_loop_entries_have_one_build_each():
     pp = pack_plant_params(SimParams())
     for kind in (PLANT_PAPER, PLANT_FULL):
         x, u = _start(kind)
-        rk4_step(int(kind), x, u, np.zeros(3), pp, 1e-3, make_workspace(x.shape[0]))
+        rk4_step(int(kind), x, u, np.zeros(3), pp, 1e-3)
     for entry in (rk4_step_paper, rk4_step_full):
         assert len(entry.signatures) <= 1
 
@@ -79,14 +78,14 @@ import json, sys
 import numpy as np
 if sys.argv[1] == "plain-first":
     from sim.environment import ground_contact
-    from sim.integrate import make_workspace, rk4_step
+    from sim.integrate import rk4_step
     from sim.params import SimParams, pack_plant_params
     pp = pack_plant_params(SimParams())
     for kind, n in ((0, 12), (1, 17)):
         x = np.zeros(n)
         x[2] = -5.0
         x[6] = 1.0 if n == 17 else 0.0
-        rk4_step(kind, x, np.zeros(4), np.zeros(3), pp, 1e-3, make_workspace(n))
+        rk4_step(kind, x, np.zeros(4), np.zeros(3), pp, 1e-3)
         ground_contact(kind, x)
 from autopilot.tuning.pso import PsoSettings
 from autopilot.tuning.step_tests import StepSettings

@@ -1,6 +1,7 @@
 """Plant physics: equilibria, free fall, paper-vs-full agreement; the allocation (mixer,
 ``autopilot.control.allocation``) round trip and saturation."""
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -10,7 +11,7 @@ from autopilot.control.allocation import hover_trim, mix, unmix
 from autopilot.control.gains import ControlSettings, pack_control_settings
 from autopilot.control.layout import C_WMAX
 from sim.environment import ground_contact, wind_series
-from sim.integrate import make_workspace, rk4_step
+from sim.integrate import rk4_step
 from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.paper_model import paper_derivative
 from sim.params import Environment, Rotors, SimParams, pack_plant_params
@@ -57,9 +58,8 @@ def test_free_fall_accelerates_at_g(kind):
     if kind == PLANT_FULL:
         x[6] = 1.0
     u = np.zeros(4)
-    ws = make_workspace(n)
     for _ in range(1000):
-        rk4_step(kind, x, u, np.zeros(3), pp, 0.001, ws)
+        rk4_step(kind, x, u, np.zeros(3), pp, 0.001)
     assert x[5] == pytest.approx(9.8, rel=1e-9)
     assert x[2] == pytest.approx(-100.0 + 0.5 * 9.8, rel=1e-9)
 
@@ -86,9 +86,8 @@ def _response(kind: int, pp: np.ndarray, cs: np.ndarray, du: np.ndarray, steps: 
         x = np.zeros(12)
         u = np.array([0.814 * 9.8, 0.0, 0.0, 0.0]) + du
     x[2] = -10.0  # well clear of the ground
-    ws = make_workspace(x.shape[0])
     for _ in range(steps):
-        rk4_step(kind, x, u, np.zeros(3), pp, 1e-4, ws)
+        rk4_step(kind, x, u, np.zeros(3), pp, 1e-4)
     euler = quat_to_euler(*x[6:10]) if kind == PLANT_FULL else x[6:9]
     return np.array([*euler, -x[2] - 10.0])
 
@@ -171,3 +170,81 @@ def test_mixer_scales_roll_and_pitch_by_the_largest_factor_that_fits():
     unmix(act2[:3], act2[3], cs, back2)
     assert back2[1] < 1.01 * back[1] - 1e-6
     assert np.all(act[:3] <= cs[C_WMAX] + 1e-9) and np.all(act[:3] >= 0.0)
+
+
+def _paper_eqs_4_to_9(x: np.ndarray, u: np.ndarray, wind: np.ndarray,
+                      p: SimParams) -> np.ndarray:
+    """The paper's eqs. 4-9 in NED (z down), written out again in plain Python."""
+    a, e = p.airframe, p.environment
+    m, ixx, iyy, izz = a.mass_kg, a.ixx_kg_m2, a.iyy_kg_m2, a.izz_kg_m2
+    phi, th = x[6], x[7]
+    pd, td, sd = x[9], x[10], x[11]
+    drag = e.drag_n_per_m_s
+    return np.array([
+        x[3], x[4], x[5],
+        -math.sin(th) * u[0] / m - drag * (x[3] - wind[0]) / m,
+        math.sin(phi) * math.cos(th) * u[0] / m - drag * (x[4] - wind[1]) / m,
+        a.gravity_m_s2 - math.cos(phi) * math.cos(th) * u[0] / m
+        - drag * (x[5] - wind[2]) / m,
+        pd, td, sd,
+        (iyy - izz) / ixx * sd * td + u[1] / ixx,
+        (izz - ixx) / iyy * sd * pd + u[2] / iyy,
+        (ixx - iyy) / izz * pd * td + u[3] / izz])
+
+
+@pytest.mark.parametrize("roll", [0.05, 1.2])  # inside and outside sin_cos's series
+def test_paper_rk4_step_is_the_textbook_rk4_of_eqs_4_to_9(roll):
+    """The paper plant's RK4 keeps its stages in scalars; against the four-stage formula
+    on an independent derivative (a drag term makes the wind matter)."""
+    p = replace(SimParams(), environment=Environment(drag_n_per_m_s=0.3))
+    pp = pack_plant_params(p)
+    x = np.array([1.0, -2.0, -3.0, 1.0, -0.5, 0.2, roll, -0.3, 0.2, 0.4, -0.2, 0.1])
+    u = np.array([9.0, 0.02, -0.03, 0.004])
+    wind = np.array([2.0, -1.0, 0.5])
+    dt = 1e-3
+    want = x.copy()
+    for _ in range(50):
+        f = lambda s: _paper_eqs_4_to_9(s, u, wind, p)  # noqa: E731
+        k1 = f(want)
+        k2 = f(want + 0.5 * dt * k1)
+        k3 = f(want + 0.5 * dt * k2)
+        k4 = f(want + dt * k3)
+        want = want + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    got = x.copy()
+    for _ in range(50):
+        assert not rk4_step(PLANT_PAPER, got, u, wind, pp, dt)
+    assert got == pytest.approx(want, rel=1e-12, abs=1e-13)
+
+
+def test_full_rk4_step_is_the_textbook_rk4_of_its_derivative():
+    """The full plant's RK4 keeps its stages in 14-tuples (the position never enters the
+    derivative); against the four-stage formula over ``full_derivative`` on whole
+    17-vectors, then the quaternion renormed, off the trim and in wind."""
+    params = replace(SimParams(), environment=Environment(drag_n_per_m_s=0.3))
+    pp = pack_plant_params(params)
+    cs = _alloc(params)
+    x, _ = hover_trim(cs)
+    x[2] = -3.0
+    x[3:6] = [1.0, -0.5, 0.2]
+    x[6:10] = [0.99, 0.05, -0.08, 0.1]
+    x[6:10] /= np.linalg.norm(x[6:10])
+    x[10:13] = [0.3, -0.2, 0.1]
+    cmd = np.array([x[13] * 1.05, x[14] * 0.97, x[15] * 1.02, x[16] + 0.05])
+    wind = np.array([2.0, -1.0, 0.5])
+    dt = 1e-3
+    want = x.copy()
+    for _ in range(50):
+        def f(s):
+            out = np.zeros(17)
+            full_derivative(s, cmd, wind, pp, out)
+            return out
+        k1 = f(want)
+        k2 = f(want + 0.5 * dt * k1)
+        k3 = f(want + 0.5 * dt * k2)
+        k4 = f(want + dt * k3)
+        want = want + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        want[6:10] /= math.sqrt(float(np.sum(want[6:10] ** 2)))
+    got = x.copy()
+    for _ in range(50):
+        assert not rk4_step(PLANT_FULL, got, cmd, wind, pp, dt)
+    assert got == pytest.approx(want, rel=1e-12, abs=1e-12)

@@ -31,7 +31,7 @@ from autopilot.control.layout import (
     R_YAW,
 )
 from autopilot.control.registry import control_law
-from sim.integrate import make_workspace, rk4_step_full, rk4_step_paper
+from sim.integrate import rk4_step_full, rk4_step_paper
 from sim.jit import kernel
 from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.rigid_body import body_rates_to_euler_rates, quat_to_euler
@@ -79,9 +79,13 @@ def measure(kind: int, x: np.ndarray, meas: np.ndarray) -> None:
 def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                      pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                      wind: np.ndarray, dt_ctrl: float, n_sub: int, meas: np.ndarray,
-                     u: np.ndarray, act: np.ndarray, ws: np.ndarray) -> int:
+                     measured: bool, u: np.ndarray, act: np.ndarray) -> int:
     """One control period: measure, control (``ctrl`` a constant ``CTRL_TYPE``), allocate,
     ``n_sub`` RK4 plant steps.
+
+    ``measured``: ``meas`` already holds ``measure(plant, x)`` (the caller measured the
+    state after the previous step, for its log or its errors), so it is not measured
+    twice: on the full plant that is three inverse trigonometric calls per period.
 
     Returns a bit set: 1 = resting on the ground after the step, 2 = the control law
     produced a non-finite command (a level, slightly sub-hover command was flown
@@ -94,7 +98,8 @@ def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
     slid for minutes.
     """
     resting = x[2] >= 0.0 and x[5] == 0.0
-    measure(plant, x, meas)
+    if not measured:
+        measure(plant, x, meas)
     control_law(ctrl, meas, ref, g, cs, cstate, dt_ctrl, u)
     flags = 0
     if not (math.isfinite(u[0]) and math.isfinite(u[1]) and math.isfinite(u[2])
@@ -122,9 +127,9 @@ def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
         # One entry per plant, each compiled on its own with the kind a constant (about
         # 1.7x faster than passing the kind through; see sim.integrate).
         if plant == PLANT_PAPER:
-            rest = rk4_step_paper(x, plant_in, wind, pp, dt, ws)
+            rest = rk4_step_paper(x, plant_in, wind, pp, dt)
         else:
-            rest = rk4_step_full(x, plant_in, wind, pp, dt, ws)
+            rest = rk4_step_full(x, plant_in, wind, pp, dt)
     if rest:
         flags |= 1
     return flags
@@ -153,11 +158,9 @@ def _run_closed_loop_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarr
     status (int64, 3): [periods flown, reason code REASON_*, non-finite control count].
     """
     n = ref.shape[0]
-    nx = x.shape[0]
     meas = np.zeros(MEAS_SIZE)
     u = np.zeros(4)
     act = np.zeros(4)
-    ws = make_workspace(nx)
     do_log = log.shape[0] >= n
     wind_step = 1 if wind.shape[0] >= n else 0
     rest_time = stop_arg[2] if stop_arg.shape[0] > 2 else 0.0
@@ -167,7 +170,8 @@ def _run_closed_loop_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarr
     i = 0
     while i < n:
         flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i],
-                                 wind[i * wind_step], dt_ctrl, n_sub, meas, u, act, ws)
+                                 wind[i * wind_step], dt_ctrl, n_sub, meas, do_log and i > 0, u,
+                                 act)
         if flags & 2:
             bad += 1
         if do_log:
@@ -243,7 +247,6 @@ def _itae_run_body(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.
     meas = np.zeros(MEAS_SIZE)
     u = np.zeros(4)
     act = np.zeros(4)
-    ws = make_workspace(x.shape[0])
     err = np.zeros(6)
     n = ref.shape[0]
     wind = np.zeros(3)
@@ -254,7 +257,7 @@ def _itae_run_body(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.
     running = 0.0
     for i in range(n):
         flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i], wind, dt_ctrl,
-                                 n_sub, meas, u, act, ws)
+                                 n_sub, meas, i > 0, u, act)
         if (flags & 2) or _diverged(x):
             return penalty, i + 1
         _step_errors(plant, x, cstate, ref[i], meas, err)
