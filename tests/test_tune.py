@@ -12,7 +12,7 @@ import pytest
 from autopilot.cli import step_response as step_response_cli
 from autopilot.cli import tune as tune_cli
 from autopilot.control import registry
-from autopilot.control.gains import Gains, default_gains, load_gains_file
+from autopilot.control.gains import Gains, GainsFileError, default_gains, load_gains_file
 from autopilot.flight.flight import Flight
 from autopilot.flight.fly import fly_mission
 from autopilot.metrics.itae import itae_per_channel
@@ -284,3 +284,24 @@ def test_shipped_gains_are_pso_tuned_and_beat_the_hand_gains(ctrl):
         assert st["stop_reason"] in ("patience", "max_iterations")
     for plant in ("paper", "full"):
         assert total_itae(shipped, plant) < total_itae(hand_gains(ctrl), plant)
+
+
+def test_gains_file_is_parsed_once_and_read_again_after_it_changes(tmp_path):
+    """``load_gains_file_once`` (what ``default_gains`` and so every Flight uses) gives the
+    parsed file until the file changes, then the new values."""
+    from autopilot.control.gains import gains_to_yaml, load_gains_file_once
+
+    path = tmp_path / "g.yaml"
+    hand = default_gains("pid")
+    path.write_text(gains_to_yaml(hand))
+    first = load_gains_file_once(path)
+    assert first["pid"] == load_gains_file(path)["pid"]
+    assert load_gains_file_once(path) is first            # not parsed again
+    changed = hand.replace("x", "kp", 12.3457)  # a longer text: the size changes too
+    path.write_text(gains_to_yaml(changed))
+    again = load_gains_file_once(path)
+    assert again["pid"].get("x", "kp") == 12.3457
+    assert again["pid"] == load_gains_file(path)["pid"]
+    path.unlink()
+    with pytest.raises(GainsFileError, match="no such gains file"):
+        load_gains_file_once(path)

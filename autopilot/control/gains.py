@@ -13,6 +13,7 @@ optional ``tuning:`` header, for example::
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -224,11 +225,29 @@ def load_gains_file(path: str | Path) -> dict[str, Gains]:
     return {c: parse_gains_section(c, data[c], str(p)) for c in data}
 
 
+@functools.lru_cache(maxsize=64)
+def _load_unchanged(path: str, mtime_ns: int, size: int) -> dict[str, Gains]:
+    """``load_gains_file`` of ``path`` as it was at that modification time and size."""
+    return load_gains_file(path)
+
+
+def load_gains_file_once(path: str | Path) -> dict[str, Gains]:
+    """``load_gains_file``, read again only when the file has changed (modification time
+    or size).  A shipped gains file with its tuning header takes 21-32 ms to parse, and
+    every ``Flight`` needs every controller's gains: a campaign flight spent about a
+    third of its time reading them.  Gains are frozen; the result must not be mutated."""
+    try:
+        st = Path(path).stat()
+    except FileNotFoundError:
+        raise GainsFileError(f"{path}: no such gains file") from None
+    return _load_unchanged(str(path), st.st_mtime_ns, st.st_size)
+
+
 def default_gains(controller: str) -> Gains:
     """The gains shipped with the package for ``controller``."""
     ref = resources.files("autopilot") / "gains" / registry.spec(controller).gains_file
     with resources.as_file(ref) as path:
-        return load_gains_file(path)[controller]
+        return load_gains_file_once(path)[controller]
 
 
 def gains_to_yaml(gains: Gains) -> str:
