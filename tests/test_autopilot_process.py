@@ -20,6 +20,7 @@ import yaml
 os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
+from autopilot.flight import warmup  # noqa: E402
 from autopilot.mission.codec import mission_to_mav_items  # noqa: E402
 from autopilot.mission.mav_item import MavItem  # noqa: E402
 from autopilot.mission.model import Home  # noqa: E402
@@ -248,7 +249,18 @@ def test_guided_figure_eight_streamed_targets(vehicle):
     assert rms < 0.15, rms
 
 
-def test_params_list_read_set_persist_and_switch_controller_in_flight(vehicle, tmp_path):
+@pytest.fixture
+def ibsm_in_cache() -> None:
+    """IBSM's closed loop in the disk cache before the vehicle starts, as after any first
+    run: the vehicle's own background warm-up puts it there, but the suite turns that off
+    for its vehicles and runs one warm-up of its own, which may not have reached this
+    entry yet.  A switch to a kernel never compiled stops the loop while numba compiles
+    it (20-40 s)."""
+    warmup.compile_entry("paper", "ibsm", "run")
+
+
+def test_params_list_read_set_persist_and_switch_controller_in_flight(ibsm_in_cache, vehicle,
+                                                                       tmp_path):
     mav = vehicle.conn.mav
     mav.param_request_list_send(1, 1)
     seen: dict[int, object] = {}

@@ -82,6 +82,13 @@ async def test_mavsdk_uploads_arms_flies_and_finishes_a_mission():
                                          is_fly_through=False, acceptance_radius_m=0.3))
             await mission.upload_mission(MissionPlan(items))
             await mission.set_return_to_launch_after_mission(False)
+            # As a MAVSDK script does: arm once the vehicle reports it is armable (it
+            # refuses while its kernels load on an empty cache, as ArduPilot does while
+            # it initialises: tests/test_first_start.py).
+            ready_by = time.monotonic() + 120.0
+            while not (await telemetry.health()).is_armable:
+                assert time.monotonic() < ready_by, "the vehicle never became armable"
+                await asyncio.sleep(0.1)
             await action.arm()
             await mission.start_mission()
             track = []
