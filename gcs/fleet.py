@@ -411,14 +411,6 @@ class FleetLink(SteppedLink):
     def _emit(self, event: LinkEvent) -> None:
         self._events.append(event)
 
-    def _deliver_pending(self) -> None:
-        with self._lock:
-            events, self._events = self._events, []
-            listeners = list(self._listeners)
-        for event in events:
-            for listener in listeners:
-                self._deliver(listener, event)
-
     # ---- waiting -------------------------------------------------------------------
 
     def wait_connected(self, timeout_s: float) -> bool:

@@ -199,11 +199,7 @@ class VehicleLink(SteppedLink, LinkCommands, MissionTransfers):
                     continue
                 self._on_message(peer, msg, now)
             self._timers(now)
-            events, self._events = self._events, []
-            listeners = list(self._listeners)
-        for event in events:
-            for listener in listeners:
-                self._deliver(listener, event)
+        self._deliver_pending()
 
     def _emit(self, event: LinkEvent) -> None:
         self._events.append(event)

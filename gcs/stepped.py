@@ -3,8 +3,9 @@ their ``step()`` run on a daemon thread, or by a caller waiting for a condition 
 thread runs; and listeners that cannot stop the link.
 
 A class using it sets ``_thread`` (None), ``_stop`` (a ``threading.Event``), ``_idle_s``
-(s between rounds), ``_clock`` (monotonic s), ``_lock``, ``_listeners``,
-``_broken_listeners`` (a set) and ``listener_errors`` (0), and defines ``step()``.
+(s between rounds), ``_clock`` (monotonic s), ``_lock``, ``_events`` (the events of
+the round, a list), ``_listeners``, ``_broken_listeners`` (a set) and
+``listener_errors`` (0), and defines ``step()``.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ class SteppedLink:
     _idle_s: float
     _clock: Callable[[], float]
     _lock: Any
+    _events: list[Any]
     _listeners: list[Callable[[Any], None]]
     _broken_listeners: set[int]
     listener_errors: int
@@ -78,6 +80,15 @@ class SteppedLink:
                 if listener in self._listeners:
                     self._listeners.remove(listener)
         return unsubscribe
+
+    def _deliver_pending(self) -> None:
+        """Hand the events gathered so far to every listener, outside the lock."""
+        with self._lock:
+            events, self._events = self._events, []
+            listeners = list(self._listeners)
+        for event in events:
+            for listener in listeners:
+                self._deliver(listener, event)
 
     def _deliver(self, listener: Callable[[Any], None], event: Any) -> None:
         """Call ``listener(event)``; an exception is counted, and the first of each
