@@ -17,25 +17,9 @@ from autopilot.mission.geo import global_to_local
 from autopilot.mission.interchange import write_plan
 from autopilot.mission.model import Land, Mission, Takeoff, Waypoint
 from tests.gcs_vehicle import free_udp_port
-from tests.test_interop import HOME, _mavsdk_or_skip, start_autopilot, stop
+from tests.test_interop import HOME, _mavsdk_or_skip, arm_when_ready, start_autopilot, stop
 
 pytestmark = pytest.mark.interop
-
-
-async def arm_when_ready(action, timeout_s: float = 60.0) -> None:
-    """Arm once the vehicle allows it (it refuses "System not initialised" while its
-    flight kernels load), as a ground station waits for its pre-arm checks."""
-    from mavsdk.asyncio.plugins.action import ActionError
-
-    end = time.monotonic() + timeout_s
-    while True:
-        try:
-            await action.arm()
-            return
-        except ActionError:
-            if time.monotonic() > end:
-                raise
-            await asyncio.sleep(0.5)
 
 
 async def test_mavsdk_imports_a_plan_uploads_mission_fence_rally_and_flies_it(tmp_path):

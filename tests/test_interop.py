@@ -56,6 +56,22 @@ def _mavsdk_or_skip():
         pytest.skip("needs MAVSDK-Python 4.x (the native binding with mavsdk.asyncio)")
 
 
+async def arm_when_ready(action, timeout_s: float = 120.0) -> None:
+    """Arm once the vehicle allows it (it refuses "System not initialised" while its
+    flight kernels load), as a ground station waits for its pre-arm checks."""
+    from mavsdk.asyncio.plugins.action import ActionError
+
+    end = time.monotonic() + timeout_s
+    while True:
+        try:
+            await action.arm()
+            return
+        except ActionError:
+            if time.monotonic() > end:
+                raise
+            await asyncio.sleep(0.5)
+
+
 async def test_mavsdk_uploads_arms_flies_and_finishes_a_mission():
     _mavsdk_or_skip()
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
@@ -82,14 +98,7 @@ async def test_mavsdk_uploads_arms_flies_and_finishes_a_mission():
                                          is_fly_through=False, acceptance_radius_m=0.3))
             await mission.upload_mission(MissionPlan(items))
             await mission.set_return_to_launch_after_mission(False)
-            # As a MAVSDK script does: arm once the vehicle reports it is armable (it
-            # refuses while its kernels load on an empty cache, as ArduPilot does while
-            # it initialises: tests/test_first_start.py).
-            ready_by = time.monotonic() + 120.0
-            while not (await telemetry.health()).is_armable:
-                assert time.monotonic() < ready_by, "the vehicle never became armable"
-                await asyncio.sleep(0.1)
-            await action.arm()
+            await arm_when_ready(action)
             await mission.start_mission()
             track = []
             end = time.monotonic() + 60.0
