@@ -46,9 +46,10 @@ from numba import njit
 from autopilot.control import registry
 from autopilot.control.gains import default_gains
 from autopilot.control.layout import C_G, C_MASS, CTRL_STATE_SIZE, MEAS_SIZE
+from autopilot.tuning.bounds import stage_bounds
 from autopilot.tuning.pso import PsoSettings, minimise
 from autopilot.tuning.step_tests import experiment_costs, make_experiment, stage_indices
-from autopilot.tuning.tune import TuneSettings, stage_bounds, tune
+from autopilot.tuning.tune import TuneSettings, tune
 from sim.integrate import rk4_step_full, rk4_step_paper
 from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.params import SimParams

@@ -31,7 +31,8 @@ from autopilot.control.gains import (
 from autopilot.control.layout import CHANNELS, CTRL_STATE_SIZE, MEAS_SIZE, REF_SIZE
 from autopilot.flight.flight import Flight
 from autopilot.mavlink.params_table import CTRL_TYPE, gain_name, gain_names, param_specs
-from autopilot.tuning.tune import hand_gains, stage_bounds
+from autopilot.tuning.bounds import stage_bounds
+from autopilot.tuning.tune import hand_gains
 from sim.jit import kernel
 from sim.params import SimParams
 

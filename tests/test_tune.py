@@ -17,6 +17,8 @@ from autopilot.flight.flight import Flight
 from autopilot.flight.fly import fly_mission
 from autopilot.metrics.itae import itae_per_channel
 from autopilot.mission.yaml_file import load_mission
+from autopilot.tuning.bounds import default_bounds, stage_bounds
+from autopilot.tuning.objective import stage_cost_fn
 from autopilot.tuning.pso import PsoSettings
 from autopilot.tuning.step_tests import (
     COMBINED,
@@ -26,11 +28,10 @@ from autopilot.tuning.step_tests import (
     experiment_per_channel,
     fly_step,
     make_experiment,
-    stage_cost_fn,
     stage_indices,
     step_errors,
 )
-from autopilot.tuning.tune import TuneSettings, default_bounds, hand_gains, stage_bounds, tune
+from autopilot.tuning.tune import TuneSettings, hand_gains, tune
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 SHORT = PsoSettings(swarm_size=10, max_iterations=20)

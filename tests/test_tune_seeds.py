@@ -10,10 +10,16 @@ import pytest
 
 from autopilot.cli import tune as tune_cli
 from autopilot.control.gains import Gains, default_gains, gains_to_yaml, load_gains_file
-from autopilot.tuning.acceptance import acceptance_failures
+from autopilot.tuning.acceptance import (
+    PLANTS,
+    acceptance_failures,
+    large_step_failures,
+    step_failures,
+)
+from autopilot.tuning.bounds import stage_gain_names
 from autopilot.tuning.pso import PsoSettings
 from autopilot.tuning.seed_study import parse_seeds, seed_spread, tune_seeds
-from autopilot.tuning.tune import TuneSettings, hand_gains, stage_gain_names, tune
+from autopilot.tuning.tune import TuneSettings, hand_gains, tune
 
 TINY = TuneSettings("pid", stages=("inner",), pso=PsoSettings(swarm_size=5, max_iterations=3),
                     robust_plants=())
@@ -89,14 +95,16 @@ def test_tune_seeds_keeps_the_lowest_cost_seed_that_flies_the_acceptance_check()
     assert out.best.tuning["seed"] == 1
 
 
-def test_acceptance_flags_an_overshooting_gain_set_and_passes_the_shipped_ones():
+def test_acceptance_flags_an_overshooting_gain_set_and_the_shipped_steps_pass():
     bad = hand_gains("pid")
     bad = bad.replace("x", "kp", bad.get("x", "kp") * 4).replace("x", "kd",
                                                                  bad.get("x", "kd") / 4)
-    why = acceptance_failures(bad)
+    why = acceptance_failures(bad, missions={})
     assert any("paper: the 1 m step overshoots" in w for w in why)
     for ctrl in ("pid", "ibsm", "se3"):
-        assert acceptance_failures(default_gains(ctrl)) == []
+        for plant in PLANTS:
+            gains = default_gains(ctrl)
+            assert step_failures(gains, plant) + large_step_failures(gains, plant) == []
 
 
 def test_spread_is_min_median_max_over_the_seeds(study):

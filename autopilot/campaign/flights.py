@@ -1,7 +1,7 @@
 """One campaign flight, flown as `autopilot fly` flies it, and a batch of them (a task).
 
-``fly_one`` builds the Flight exactly as ``cli.options.flight_from_args`` does (the
-conditions from ``flight.conditions.with_conditions``, the gusts from
+``fly_one`` builds the Flight exactly as ``cli.options.flight_from_args`` does
+(``flight.conditions.flight_in_conditions``: the conditions and the gusts from
 ``default_rng(seed)``), flies ``flight.fly.fly_mission`` and takes the metrics from
 ``flight.record_metrics.flight_metrics``, so a campaign row and `autopilot fly --json`
 agree.  Each flight's randomness comes from its own seed, so a row does not depend on
@@ -18,7 +18,7 @@ import numpy as np
 from autopilot.campaign.grid import FlightSpec
 from autopilot.control import registry
 from autopilot.control.gains import Gains
-from autopilot.flight.conditions import with_conditions
+from autopilot.flight.conditions import flight_in_conditions, with_conditions
 from autopilot.flight.flight import Flight
 from autopilot.flight.fly import fly_mission
 from autopilot.flight.record_metrics import flight_metrics
@@ -46,13 +46,12 @@ class BatchTask:
 def fly_one(spec: FlightSpec, mission: Mission, gains: dict[str, Gains],
             params: SimParams, max_time_s: float | None) -> dict:
     """Fly one flight; its row: the FlightSpec fields, the mission's name, the metrics."""
-    p = with_conditions(params, spec.wind_m_s, spec.wind_dir_deg, spec.mass_scale,
-                        spec.inertia_scale)
     t0 = time.perf_counter()
-    flight = Flight(plant=spec.plant, controller=spec.controller, params=p, gains=dict(gains),
-                    rng=np.random.default_rng(spec.seed))
+    flight = flight_in_conditions(spec.plant, spec.controller, gains, params, spec.seed,
+                                  spec.wind_m_s, spec.wind_dir_deg, spec.mass_scale,
+                                  spec.inertia_scale)
     rec = fly_mission(mission, flight, max_time_s=max_time_s)
-    m = flight_metrics(rec, p.limits, p.control_dt_s)
+    m = flight_metrics(rec, flight.params.limits, flight.params.control_dt_s)
     wall = time.perf_counter() - t0
     row = {**asdict(spec), "mission_name": mission.name}
     row.update({k: m[k] for k in METRICS if k != "wall_s"})

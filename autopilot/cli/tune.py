@@ -1,7 +1,8 @@
 """`autopilot tune`: two-stage PSO tuning of one controller against the step-test ITAE.
 
     autopilot tune --controller NAME [--stage inner|outer|both] [--plant paper|full]
-                   [--robust-plant none|paper|full] [--swarm 30] [--iterations 1000]
+                   [--objective robust|paper] [--robust-plant none|paper|full]
+                   [--swarm 30] [--iterations 1000]
                    [--patience N] [--seed N | --seeds LIST [--no-acceptance]] [--workers N]
                    [--scheduler ADDRESS]
                    [--gains FILE] [--bound CH.TERM=LO:HI ...] [--no-ceilings]
@@ -23,6 +24,7 @@ manoeuvres (``tuning.seed_study``, ``tuning.acceptance``).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import sys
@@ -33,16 +35,12 @@ from autopilot.cli.options import OptionError, sim_params_from_args
 from autopilot.control import registry
 from autopilot.control.gains import Gains, GainsFileError, gains_to_yaml, load_gains_file
 from autopilot.files import write_atomic
-from autopilot.tuning.acceptance import acceptance_failures
+from autopilot.tuning.acceptance import acceptance_failures, wind_missions
+from autopilot.tuning.bounds import MAX_WIDENINGS, WIDEN_FACTOR
+from autopilot.tuning.disturbances import OBJECTIVES
 from autopilot.tuning.pso import PsoProgress, PsoSettings
 from autopilot.tuning.seed_study import SeedStudy, parse_seeds, tune_seeds
-from autopilot.tuning.tune import (
-    MAX_WIDENINGS,
-    WIDEN_FACTOR,
-    TuneResult,
-    TuneSettings,
-    tune,
-)
+from autopilot.tuning.tune import TuneResult, TuneSettings, tune
 from sim.params import SimParams
 
 STAGE_CHOICES = {"inner": ("inner",), "outer": ("outer",), "both": ("inner", "outer")}
@@ -65,6 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also fly each particle through the combined step test (x, y, "
                         "altitude, yaw at once) on this plant and add its ITAE: none, paper "
                         "or full (default full)")
+    p.add_argument("--objective", default="robust",
+                   help="robust (default): the step tests plus flights in wind in both "
+                        "stages; paper: the step tests only, as the paper's eq. 40")
     p.add_argument("--swarm", type=int, default=30, help="swarm size (default 30)")
     p.add_argument("--iterations", type=int, default=1000,
                    help="maximum iterations per stage (default 1000)")
@@ -75,6 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tune once per seed (e.g. 0-4 or 1,5,9), report the spread of the "
                         "final ITAE and of each gain, and write the best run's gains "
                         "that pass the acceptance manoeuvres")
+    p.add_argument("--missions", metavar="DIR", default="missions",
+                   help="with --seeds: the folder holding square.yaml and "
+                        "figure_eight_pid.yaml, which the acceptance flies in wind "
+                        "(default missions, the project's)")
     p.add_argument("--no-acceptance", action="store_true",
                    help="with --seeds: keep the lowest-cost seed without flying the "
                         "acceptance manoeuvres")
@@ -131,6 +136,9 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
     if robust not in ("none", "paper", "full"):
         raise OptionError(f"unknown --robust-plant '{robust}' (none, paper or full)")
     robust_plants = () if robust == "none" else (robust,)
+    if args.objective not in OBJECTIVES:
+        raise OptionError(f"unknown --objective '{args.objective}' "
+                          f"({' or '.join(OBJECTIVES)})")
     for name, value in (("--swarm", args.swarm), ("--iterations", args.iterations),
                         ("--workers", args.workers)):
         if value < 1:
@@ -144,6 +152,11 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
         raise OptionError("give --seed or --seeds, not both")
     if args.no_acceptance and args.seeds is None:
         raise OptionError("--no-acceptance goes with --seeds")
+    if args.seeds is not None and not args.no_acceptance:
+        try:
+            wind_missions(args.missions)
+        except (OSError, ValueError) as exc:
+            raise OptionError(f"--missions: {exc}") from None
     if args.seed is not None and args.seed < 0:
         raise OptionError(f"--seed must be >= 0, got {args.seed}")
     try:
@@ -154,7 +167,8 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
                             seed=0 if args.seed is None else args.seed,
                             workers=args.workers, bounds=bounds,
                             robust_plants=robust_plants, ceilings=not args.no_ceilings,
-                            scheduler=args.scheduler, max_widenings=args.max_widenings)
+                            scheduler=args.scheduler, max_widenings=args.max_widenings,
+                            objective=args.objective)
     except ValueError as exc:
         raise OptionError(str(exc)) from None
 
@@ -245,7 +259,8 @@ def _run(args: argparse.Namespace, settings: TuneSettings, params: SimParams,
             return tune(settings, params, start, progress)
         return tune_seeds(settings, seeds, params, start, progress,
                           on_seed=None if args.json else _print_seed,
-                          accept=None if args.no_acceptance else acceptance_failures)
+                          accept=None if args.no_acceptance else functools.partial(
+                              acceptance_failures, missions=wind_missions(args.missions)))
 
     if args.quiet:
         return go(None)

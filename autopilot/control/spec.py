@@ -11,12 +11,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from autopilot.control.layout import CHANNELS, GAINS_SIZE
 
 # Search bounds: channel group -> term -> (lower, upper), in the term's units.
 Bounds = Mapping[tuple[str, ...], Mapping[str, tuple[float, float]]]
+
+
+class GainLimit(NamedTuple):
+    """A limit a gain's search never crosses, and why it is there (in words)."""
+
+    lower: float
+    upper: float
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -30,9 +38,11 @@ class ControllerSpec:
     unit of error); ``search_bounds`` the tuner's absolute range per channel group;
     ``gains_file`` the shipped gains in ``autopilot/gains/``; ``kernel`` the control
     law ``(meas, ref, g, cs, cstate, dt, u) -> None``.  ``limits`` maps "channel.term"
-    to a physical or stability limit (lower, upper) that the tuner's adaptive widening
-    of ``search_bounds`` never crosses; a gain not named there is limited only by being
-    positive (the laws' signs are fixed; the log-scaled search keeps it so).
+    to a ``GainLimit`` (lower, upper, reason): where a gain stops having an effect or
+    the loop stops being stable, so that the tuner's adaptive widening of
+    ``search_bounds`` never crosses it and a gain that ends on it is accepted; a gain not
+    named there is limited only by being positive (the laws' signs are fixed; the
+    log-scaled search keeps it so).
     """
 
     name: str
@@ -46,7 +56,7 @@ class ControllerSpec:
     gains_file: str
     kernel: Callable[..., Any]
     description: str = ""
-    limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    limits: Mapping[str, GainLimit] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if len(self.terms) * len(CHANNELS) > GAINS_SIZE:
@@ -60,10 +70,12 @@ class ControllerSpec:
         for group, terms in self.search_bounds.items():
             if set(terms) != set(self.terms):
                 raise ValueError(f"{self.name}: search_bounds {group} must name every term")
-        for key, (lo, hi) in self.limits.items():
+        for key, lim in self.limits.items():
             ch, _, t = key.partition(".")
-            if ch not in CHANNELS or t not in self.terms or not 0 <= lo < hi:
-                raise ValueError(f"{self.name}: bad limit {key}=({lo}, {hi})")
+            if not isinstance(lim, GainLimit) or ch not in CHANNELS or t not in self.terms \
+                    or not 0 <= lim.lower < lim.upper or not lim.reason.strip():
+                raise ValueError(f"{self.name}: bad limit {key}={lim!r} (a GainLimit with "
+                                 "0 <= lower < upper and a reason)")
         longest = max(len(ch) for ch in CHANNELS) + max(len(t) for t in
                                                        self.param_terms.values())
         if len(self.param_prefix) + 2 + longest > 16:
@@ -71,7 +83,8 @@ class ControllerSpec:
 
     def limit(self, channel: str, term: str) -> tuple[float, float]:
         """(lower, upper) limit of one gain: declared in ``limits``, else (0, inf)."""
-        return self.limits.get(f"{channel}.{term}", (0.0, math.inf))
+        lim = self.limits.get(f"{channel}.{term}")
+        return (0.0, math.inf) if lim is None else (lim.lower, lim.upper)
 
     def bounds(self, channel: str, term: str) -> tuple[float, float]:
         """The tuner's default search range of one gain."""

@@ -229,10 +229,11 @@ def _step_errors(plant: int, x: np.ndarray, cstate: np.ndarray, ref: np.ndarray,
 
 @kernel(inline=True)
 def _itae_run_body(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarray,
-             cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
+             cs: np.ndarray, ref: np.ndarray, wind: np.ndarray, dt_ctrl: float, n_sub: int,
              weights: np.ndarray, penalty: float, ceiling: float,
              per_channel: np.ndarray) -> tuple[float, int]:
-    """Fly one gain vector from ``x0`` over ``ref`` (held references, one row per period).
+    """Fly one gain vector from ``x0`` over ``ref`` (one row per period) in ``wind``
+    ((n, 3) m/s NED, one row per period, or (1, 3) held).
 
     Returns (cost, control periods flown).  The cost is the weighted eq. 40 sum over
     channels of the trapezoid integral of t*|e(t)| on the control grid (t from 0 at the
@@ -249,15 +250,15 @@ def _itae_run_body(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.
     act = np.zeros(4)
     err = np.zeros(6)
     n = ref.shape[0]
-    wind = np.zeros(3)
+    wind_step = 1 if wind.shape[0] >= n else 0
     for k in range(6):
         per_channel[k] = 0.0
     # t = 0 contributes nothing to the trapezoid (weight t = 0).
     prev = np.zeros(6)
     running = 0.0
     for i in range(n):
-        flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i], wind, dt_ctrl,
-                                 n_sub, meas, i > 0, u, act)
+        flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i],
+                                 wind[i * wind_step], dt_ctrl, n_sub, meas, i > 0, u, act)
         if (flags & 2) or _diverged(x):
             return penalty, i + 1
         _step_errors(plant, x, cstate, ref[i], meas, err)
@@ -302,13 +303,13 @@ def _make_entries(plant: int, ctrl: int) -> tuple[Callable[..., Any], ...]:
         _run_closed_loop_body(plant, ctrl, x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub,
                               log, stop_rule, stop_arg, status)
 
-    def batch_entry(x0, pp, gains, cs, ref, dt_ctrl, n_sub, weights, penalty, ceilings,
-                    flown, per_channel):
+    def batch_entry(x0, pp, gains, cs, ref, wind, dt_ctrl, n_sub, weights, penalty,
+                    ceilings, flown, per_channel):
         p = gains.shape[0]
         out = np.empty(p)
         for j in prange(p):
-            c, k = _itae_run_body(plant, ctrl, x0, pp, gains[j], cs, ref, dt_ctrl, n_sub,
-                                  weights, penalty, ceilings[j], per_channel[j])
+            c, k = _itae_run_body(plant, ctrl, x0, pp, gains[j], cs, ref, wind, dt_ctrl,
+                                  n_sub, weights, penalty, ceilings[j], per_channel[j])
             out[j] = c
             flown[j] = k
         return out
@@ -344,7 +345,7 @@ def run_closed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
 
 
 def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarray,
-             cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
+             cs: np.ndarray, ref: np.ndarray, wind: np.ndarray, dt_ctrl: float, n_sub: int,
              weights: np.ndarray, penalty: float, ceiling: float,
              per_channel: np.ndarray) -> tuple[float, int]:
     """(cost, control periods flown) of one gain vector (``_itae_run_body``): the swarm
@@ -352,21 +353,22 @@ def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarra
     flown = np.zeros(1, dtype=np.int64)
     per = np.zeros((1, 6))
     cost = _entries(plant, ctrl)[1](x0, pp, np.ascontiguousarray(g, float).reshape(1, -1),
-                                    cs, ref, dt_ctrl, n_sub, weights, penalty,
+                                    cs, ref, wind, dt_ctrl, n_sub, weights, penalty,
                                     np.array([ceiling], float), flown, per)
     per_channel[:] = per[0]
     return float(cost[0]), int(flown[0])
 
 
 def batch_itae(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, gains: np.ndarray,
-               cs: np.ndarray, ref: np.ndarray, dt_ctrl: float, n_sub: int,
-               weights: np.ndarray, penalty: float, ceilings: np.ndarray,
+               cs: np.ndarray, ref: np.ndarray, wind: np.ndarray, dt_ctrl: float,
+               n_sub: int, weights: np.ndarray, penalty: float, ceilings: np.ndarray,
                flown: np.ndarray) -> np.ndarray:
-    """Eq. 40 cost of each row of ``gains`` (P, 24), the swarm flown in parallel.
+    """Eq. 40 cost of each row of ``gains`` (P, 24), the swarm flown in parallel in the
+    same ``wind`` ((n, 3) or (1, 3) m/s NED, as ``itae_run``).
 
     ``ceilings`` (P,): as ``itae_run``'s ``ceiling`` per row; ``flown`` (P,) int64 gets
     the control periods each row flew.
     """
     per = np.zeros((gains.shape[0], 6))
-    return _entries(plant, ctrl)[1](x0, pp, gains, cs, ref, dt_ctrl, n_sub, weights,
+    return _entries(plant, ctrl)[1](x0, pp, gains, cs, ref, wind, dt_ctrl, n_sub, weights,
                                     penalty, ceilings, flown, per)

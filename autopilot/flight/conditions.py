@@ -1,14 +1,20 @@
 """The flight conditions a flight is flown in: wind, mass and inertia on top of SimParams.
 
-One implementation for ``autopilot fly`` (``cli.options.sim_params_from_args``) and the
-campaigns (``autopilot.campaign``), so a campaign flight is set up exactly as `fly` does.
+One implementation for ``autopilot fly`` (``cli.options.sim_params_from_args``), the
+campaigns (``autopilot.campaign``) and the tuner's acceptance flights, so each is set up
+exactly as `fly` does (``flight_in_conditions``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import replace
 
+import numpy as np
+
+from autopilot.control.gains import Gains
+from autopilot.flight.flight import Flight
 from sim.environment import wind_from_speed
 from sim.params import SimParams
 
@@ -41,3 +47,16 @@ def with_conditions(params: SimParams, wind_m_s: float = 0.0, wind_dir_deg: floa
     if env is params.environment:
         return params
     return replace(params, environment=env)
+
+
+def flight_in_conditions(plant: str, controller: str, gains: Mapping[str, Gains],
+                         params: SimParams, seed: int, wind_m_s: float = 0.0,
+                         wind_dir_deg: float = 0.0, mass_scale: float | None = None,
+                         inertia_scale: float | None = None) -> Flight:
+    """A Flight as `autopilot fly` builds one: ``with_conditions(params, ...)`` and the
+    gusts drawn from ``numpy.random.default_rng(seed)``; ``gains`` replaces the shipped
+    gains of the controllers it names.  Campaign flights and the tuner's acceptance
+    flights are built here, so they fly what `fly` flies."""
+    p = with_conditions(params, wind_m_s, wind_dir_deg, mass_scale, inertia_scale)
+    return Flight(plant=plant, controller=controller, params=p, gains=dict(gains),
+                  rng=np.random.default_rng(seed))

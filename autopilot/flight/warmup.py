@@ -61,7 +61,8 @@ def compile_entry(plant: str, controller: str, kind: str) -> float:
     else:
         gains = flight.gains[controller].as_array()[None, :]
         batch_itae(flight.plant_kind, registry.spec(controller).ctrl_type, flight.x.copy(),
-                   flight.pp, gains, flight.cs, ref, flight.dt_s, flight.substeps,
+                   flight.pp, gains, flight.cs, ref, np.zeros((1, 3)), flight.dt_s,
+                   flight.substeps,
                    np.ones(6), 1e6, np.array([np.inf]), np.zeros(1, dtype=np.int64))
     return time.perf_counter() - t0
 

@@ -27,15 +27,10 @@ import numpy as np
 
 from autopilot.control.gains import Gains
 from autopilot.tuning.acceptance import acceptance_failures
+from autopilot.tuning.bounds import stage_gain_names
 from autopilot.tuning.executor import swarm_client
-from autopilot.tuning.tune import (
-    ProgressFn,
-    TuneResult,
-    TuneSettings,
-    _num,
-    stage_gain_names,
-    tune,
-)
+from autopilot.tuning.header_values import sig6
+from autopilot.tuning.tune import ProgressFn, TuneResult, TuneSettings, tune
 from sim.params import SimParams
 
 if TYPE_CHECKING:
@@ -109,16 +104,16 @@ def seed_spread(tuned: Sequence[Gains],
     for name in names:
         ch, _, term = name.partition(".")
         v = np.array([g.get(ch, term) for g in tuned])
-        gains[name] = {"min": _num(v.min()), "median": _num(np.median(v)),
-                       "max": _num(v.max()), "max_over_min": _num(v.max() / v.min()),
-                       "best": _num(v[best])}
+        gains[name] = {"min": sig6(v.min()), "median": sig6(np.median(v)),
+                       "max": sig6(v.max()), "max_over_min": sig6(v.max() / v.min()),
+                       "best": sig6(v[best])}
     return {
         "seeds": seeds,
         "best_seed": seeds[best],
         "none_accepted": not accepted,
         "rejected": rejected,
-        "total_cost": {s: _num(c) for s, c in zip(seeds, totals, strict=True)},
-        "cost_after": {st: {s: _num(c) for s, c in per.items()}
+        "total_cost": {s: sig6(c) for s, c in zip(seeds, totals, strict=True)},
+        "cost_after": {st: {s: sig6(c) for s, c in per.items()}
                        for st, per in cost_after.items()},
         "cost_spread": {st: _stats(list(per.values())) for st, per in cost_after.items()},
         "gains": gains,
@@ -192,5 +187,5 @@ def _labelled(progress: ProgressFn | None, seed: int) -> ProgressFn | None:
 
 def _stats(values: list[float]) -> dict[str, float]:
     v = np.array(values, dtype=float)
-    return {"min": _num(v.min()), "median": _num(np.median(v)), "max": _num(v.max())}
+    return {"min": sig6(v.min()), "median": sig6(np.median(v)), "max": sig6(v.max())}
 

@@ -10,13 +10,13 @@ Robustness test ``combined`` (not a stage): the x, y, altitude and yaw steps at 
 outer loop on, ITAE on all six channels; the tuner adds it, flown on the full plant.
 
 Both stages score with ``closed_loop.batch_itae`` (eq. 40, trapezoid on the control grid),
-the same closed-loop step the flight code runs.
+the same closed-loop step the flight code runs; ``tuning.objective`` adds the tests up
+into a stage's cost.
 """
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -84,7 +84,9 @@ class StepSettings:
 
 @dataclass(frozen=True)
 class StepExperiment:
-    """Everything one stage's kernel call needs; picklable (plain ints, floats, arrays)."""
+    """Everything one experiment's kernel call needs; picklable (plain ints, floats,
+    arrays).  ``wind`` (n, 3) m/s NED per control period, or (1, 3) held: still air for
+    the step tests, a wind series for the disturbance cases (``tuning.disturbances``)."""
 
     stage: str
     controller: str
@@ -99,6 +101,7 @@ class StepExperiment:
     substeps: int
     weights: np.ndarray
     penalty: float
+    wind: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
 
     @property
     def periods(self) -> int:
@@ -202,7 +205,8 @@ def experiment_costs_flown(exp: StepExperiment, gains: np.ndarray,
         raise ValueError(f"ceiling must have shape ({k},), got {ceil.shape}")
     flown = np.zeros(k, dtype=np.int64)
     costs = batch_itae(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, g, exp.cs, exp.ref,
-                       exp.dt_s, exp.substeps, exp.weights, exp.penalty, ceil, flown)
+                       exp.wind, exp.dt_s, exp.substeps, exp.weights, exp.penalty, ceil,
+                       flown)
     return costs, int(flown.sum())
 
 
@@ -210,8 +214,8 @@ def experiment_per_channel(exp: StepExperiment, gains: Gains) -> tuple[float, np
     """(weighted cost, unweighted per-channel ITAE (6,)) of one gain set on ``exp``."""
     per = np.zeros(6)
     cost, _ = itae_run(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, gains.as_array(),
-                       exp.cs, exp.ref, exp.dt_s, exp.substeps, exp.weights, exp.penalty,
-                       np.inf, per)
+                       exp.cs, exp.ref, exp.wind, exp.dt_s, exp.substeps, exp.weights,
+                       exp.penalty, np.inf, per)
     return float(cost), per
 
 
@@ -227,7 +231,7 @@ def fly_step(exp: StepExperiment, gains: Gains) -> tuple[np.ndarray, np.ndarray]
     log = np.zeros((exp.periods, LOG_SIZE))
     status = np.zeros(3, dtype=np.int64)
     run_closed_loop(exp.plant_kind, exp.ctrl_kind, x, cstate, exp.pp, gains.as_array(),
-                    exp.cs, exp.ref, np.zeros((1, 3)), exp.dt_s, exp.substeps, log,
+                    exp.cs, exp.ref, exp.wind, exp.dt_s, exp.substeps, log,
                     STOP_NONE, np.zeros(2), status)
     n = int(status[0])
     return exp.t_s[:n], log[:n]
@@ -248,71 +252,3 @@ def step_errors(exp: StepExperiment, log: np.ndarray) -> np.ndarray:
     d = ref[:, R_YAW] - log[:, LOG_EULER + 2]
     e[:, 5] = np.abs((d + np.pi) % (2.0 * np.pi) - np.pi)
     return e
-
-
-# A row pruned in a later experiment must be *robustly* above its ceiling, whatever the
-# rounding of the sum over experiments: prune a relative 1e-12 late.
-_CEILING_MARGIN = 1.0 + 1e-12
-
-
-def _sub_cost(sub: np.ndarray, ceiling: np.ndarray | None = None, *,
-              exps: tuple[StepExperiment, ...], base: np.ndarray, index: np.ndarray,
-              threads: int | None, count_periods: bool = False
-              ) -> np.ndarray | tuple[np.ndarray, int]:
-    """Top-level chunk cost (picklable through functools.partial): sum over ``exps``.
-
-    With ``ceiling`` (k,), a row whose running sum exceeds its ceiling stops being flown
-    (the rest of that experiment and the later ones) and gets a cost above the ceiling;
-    rows that stay below get exactly the cost they would get without one.  Returns the
-    costs, or (costs, control periods flown) with ``count_periods``.
-    """
-    if threads is not None:
-        import numba
-
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    full = expand(sub, base, index)
-    k = full.shape[0]
-    ceil = np.full(k, np.inf) if ceiling is None else np.asarray(ceiling, dtype=float)
-    total = np.zeros(k)
-    flown = 0
-    for exp in exps:
-        live = np.flatnonzero(total <= ceil)
-        if live.size == 0:
-            break
-        costs, n = experiment_costs_flown(exp, full[live],
-                                          (ceil[live] - total[live]) * _CEILING_MARGIN)
-        total[live] += costs
-        flown += n
-    return (total, flown) if count_periods else total
-
-
-def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper",
-                  params: SimParams | None = None, steps: StepSettings | None = None,
-                  control: ControlSettings | None = None, threads: int | None = None,
-                  robust_plants: tuple[str, ...] = (), count_periods: bool = False
-                  ) -> functools.partial:
-    """Batch cost for PSO: (k, d) searched sub-vectors -> (k,) costs.
-
-    ``d`` is the stage's channels times the controller's terms (inner: 4 channels, outer:
-    2), in ``stage_indices`` order; the other gains stay as in ``base``.  The cost is the
-    stage's ITAE on ``plant`` plus, for each of ``robust_plants``, the same stage test
-    flown on that plant (if it differs) and the ITAE of the ``COMBINED`` test (every step
-    at once, outer loop on, all six channels) on it: a robustness term, so gains must also
-    fly the other model in a whole manoeuvre (on the full plant a climb that cuts U1 to
-    zero leaves the rotors no torque).  The
-    result is a ``functools.partial`` of a top-level function, so it pickles for
-    ``--workers``; its ``exps`` keyword holds the experiments.  ``threads`` caps numba's
-    threads in the process that evaluates it (use 1 in worker processes).  It takes an
-    optional second argument, per-row cost ceilings (``_sub_cost``), and with
-    ``count_periods`` returns (costs, control periods flown).
-    """
-    if base.controller != controller:
-        raise ValueError(f"base gains are {base.controller}, not {controller}")
-    exps = (make_experiment(stage, controller, plant, params, steps, control),)
-    for p in dict.fromkeys(robust_plants):
-        if p != plant:
-            exps += (make_experiment(stage, controller, p, params, steps, control),)
-        exps += (make_experiment(COMBINED, controller, p, params, steps, control),)
-    return functools.partial(_sub_cost, exps=exps, base=base.as_array(),
-                             index=stage_indices(controller, stage), threads=threads,
-                             count_periods=count_periods)

@@ -1,38 +1,24 @@
-"""Two-stage PSO tuning of one controller against the step-test ITAE (docs/design.md section 4).
+"""Two-stage PSO tuning of one controller (docs/design.md section 4).
 
 Stage ``inner`` searches the altitude and attitude gains (4 channels times the
 controller's terms per channel), then stage ``outer`` searches x and y with the stage-1
-gains fixed.  The
-starting gains (by default the hand gains of ``autopilot/gains/hand.yaml``) are seeded as
-one particle, so a stage never ends worse than it started.  Every gain is searched in
-log10 space, starting inside absolute bounds per controller, channel group and term,
-declared by each controller's module (``ControllerSpec.search_bounds``, through
-``control.registry``): a factor of 2 either side of the hand gains
-(``autopilot/gains/hand.yaml``, pole placement).  The box must not choose the answer:
-when a stage's best gain ends within ``AT_BOUND_FRACTION`` of a bound, that bound moves
-out by ``WIDEN_FACTOR`` and the stage continues (``widening_search``), up to
-``max_widenings`` times, never past a limit the controller declares
-(``ControllerSpec.limits``) and never for a ``--bound`` the user gave.  Gains still on a
-bound at the end are reported (``BoundHit``: in the table, ``--json`` and the
-``tuning:`` header).  A decade-wide fixed box, tried first, found gains that crashed the
-full plant outside the tests and drove the integral terms to their floors; the
-robustness term below flies that manoeuvre, so widened gains must pass it.
-
-Robustness term (``robust_plants``, default ("full",) in the CLI): each particle also
-flies the stage's step test on the full plant, and the ``combined`` step test there (x, y,
-altitude and yaw steps at once, outer loop on, ITAE over all six channels).  Both ITAEs
-are added to the stage's cost.
-Gains tuned on the paper plant alone have no actuator lag, no mixer and no rotor
-saturation to respect.
+gains fixed.  The starting gains (by default the hand gains of
+``autopilot/gains/hand.yaml``) are seeded as one particle, so a stage never ends worse
+than it started.  The search box and its widening are ``tuning.bounds``; a stage's cost
+is ``tuning.objective``: the paper's step-test ITAE on the tuning plant, the robustness
+plant's tests (``robust_plants``, default ("full",) in the CLI: the stage's test and the
+``combined`` test flown on the full plant, whose actuator lag, mixer and rotor
+saturation the paper plant lacks) and, with the ``robust`` objective (the default), the
+disturbance cases of ``tuning.disturbances`` in both stages.
 
 ``--bound CH.TERM=LO:HI`` replaces one entry.  The ``tuning:`` header written with the
-gains records controller, plant, per-stage costs before/after, iterations, stop reason,
-seed, settings, date and throughput.
+gains records controller, plant, objective (with its disturbance cases and weights),
+per-stage costs before/after, iterations, stop reason, seed, settings, date and
+throughput, every widening and every gain left on a bound.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as _dt
 import functools
 import time
@@ -46,29 +32,26 @@ import numpy as np
 
 from autopilot.control import registry
 from autopilot.control.gains import ControlSettings, Gains, load_gains_file
-from autopilot.control.layout import CHANNELS
-from autopilot.tuning.executor import compile_kernels, make_batch_cost, swarm_client
-from autopilot.tuning.pso import Bounds, PsoProgress, PsoResult, PsoSettings, minimise
-from autopilot.tuning.step_tests import (
-    STAGE_CHANNELS,
-    STAGES,
-    StepSettings,
-    stage_cost_fn,
-    stage_indices,
+from autopilot.tuning.bounds import (
+    MAX_WIDENINGS,
+    BoundHit,
+    check_overrides,
+    final_hits,
+    stage_bounds,
+    stage_gain_names,
+    stage_limits,
+    widening_search,
 )
+from autopilot.tuning.disturbances import OBJECTIVES, disturbances_for
+from autopilot.tuning.executor import compile_kernels, make_batch_cost, swarm_client
+from autopilot.tuning.header_values import sig6
+from autopilot.tuning.objective import stage_cost_fn
+from autopilot.tuning.pso import PsoProgress, PsoSettings
+from autopilot.tuning.step_tests import STAGES, StepSettings, stage_indices
 from sim.params import SimParams
 
 if TYPE_CHECKING:
     from distributed import Client
-
-# A tuned gain within this fraction of a search bound is "on the bound".
-AT_BOUND_FRACTION = 0.01
-# A bound the best hits moves outward by this factor and the stage continues, at most
-# ``TuneSettings.max_widenings`` times per stage (4 rounds: up to 2 * 4**4 = 512x the
-# hand gain either way from the factor-2 box).
-WIDEN_FACTOR = 4.0
-MAX_WIDENINGS = 4
-
 
 def hand_gains(controller: str) -> Gains:
     """The hand-placed gains shipped in ``autopilot/gains/hand.yaml`` (the PSO's seed)."""
@@ -77,52 +60,15 @@ def hand_gains(controller: str) -> Gains:
         return load_gains_file(path)[controller]
 
 
-def default_bounds(controller: str, channel: str, term: str) -> tuple[float, float]:
-    """The documented search range of one gain (its controller's ``search_bounds``)."""
-    return registry.spec(controller).bounds(channel, term)
-
-
-def stage_bounds(controller: str, stage: str,
-                 overrides: Mapping[str, tuple[float, float]] | None = None) -> Bounds:
-    """Log-scaled ``Bounds`` of a stage's searched gains (``stage_indices`` order).
-
-    ``overrides`` maps "channel.term" to (lower, upper); ValueError if one is unknown,
-    not positive or not increasing.
-    """
-    overrides = dict(overrides or {})
-    check_overrides(controller, overrides)
-    lo, hi = [], []
-    for ch in STAGE_CHANNELS[stage]:
-        for t in registry.spec(controller).terms:
-            a, b = overrides.get(f"{ch}.{t}", default_bounds(controller, ch, t))
-            lo.append(a)
-            hi.append(b)
-    n = len(lo)
-    return Bounds(np.array(lo), np.array(hi), np.ones(n, dtype=bool))
-
-
-def check_overrides(controller: str, overrides: Mapping[str, tuple[float, float]]) -> None:
-    """ValueError naming the first bad "channel.term" = (lower, upper) entry."""
-    terms = registry.spec(controller).terms
-    for key, (a, b) in overrides.items():
-        ch, _, t = key.partition(".")
-        if ch not in CHANNELS or t not in terms:
-            raise ValueError(f"unknown gain '{key}' for {controller} (channel.term with "
-                             f"channel in {', '.join(CHANNELS)} and term in "
-                             f"{', '.join(terms)})")
-        if not (np.isfinite(a) and np.isfinite(b) and a > 0):
-            raise ValueError(f"bounds of {key} must be finite and > 0 (log-scaled search)")
-        if not a < b:
-            raise ValueError(f"bounds of {key} are inverted or empty: {a} >= {b}")
-
-
 @dataclass(frozen=True)
 class TuneSettings:
     """What to tune and how; PSO defaults are Table 1 (swarm 30, 1000 iterations).
 
     ``robust_plants`` adds the robustness term (module docstring); () is the paper's
-    pure configuration.  ``ceilings`` stops flying a particle's step tests once its
-    ITAE exceeds its personal best (``pso.minimise``): the same result, less work.
+    pure configuration.  ``objective`` "robust" (default) adds the disturbance cases of
+    ``tuning.disturbances`` to both stages; "paper" scores the step tests only.
+    ``ceilings`` stops flying a particle's experiments once its ITAE exceeds its
+    personal best (``pso.minimise``): the same result, less work.
     ``workers`` 1 and no ``scheduler`` evaluate the swarm in this process (numba
     threads); ``workers`` > 1 on an embedded Dask LocalCluster of that many one-thread
     processes; ``scheduler`` ("tcp://HOST:PORT") on an existing Dask cluster (waiting
@@ -142,9 +88,13 @@ class TuneSettings:
     ceilings: bool = True
     scheduler: str | None = None
     max_widenings: int = MAX_WIDENINGS
+    objective: str = "robust"
 
     def __post_init__(self) -> None:
         registry.spec(self.controller)  # ValueError naming the choices
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"unknown objective '{self.objective}' "
+                             f"({' or '.join(OBJECTIVES)})")
         if self.plant not in ("paper", "full"):
             raise ValueError(f"unknown plant '{self.plant}' (paper or full)")
         if not self.stages or any(s not in STAGES for s in self.stages):
@@ -159,32 +109,6 @@ class TuneSettings:
         if int(self.max_widenings) != self.max_widenings or self.max_widenings < 0:
             raise ValueError(f"max_widenings must be an integer >= 0, got "
                              f"{self.max_widenings!r}")
-
-
-@dataclass(frozen=True)
-class BoundHit:
-    """A tuned gain that ended within ``AT_BOUND_FRACTION`` of its search bound.
-
-    ``fixed`` says why the bound was not widened: "user" (a ``--bound`` override),
-    "physical" (a limit the controller declares, ``ControllerSpec.limits``) or
-    "widenings" (``max_widenings`` used up).
-    """
-
-    gain: str
-    side: str
-    bound: float
-    value: float
-    fixed: str
-
-    def header(self) -> dict[str, Any]:
-        return {"gain": self.gain, "side": self.side, "bound": _num(self.bound),
-                "value": _num(self.value), "fixed": self.fixed}
-
-    def text(self) -> str:
-        why = {"user": "a --bound override", "physical": "a physical limit",
-               "widenings": "no widenings left"}[self.fixed]
-        return (f"{self.gain} = {self.value:.6g} is on its {self.side} search bound "
-                f"{self.bound:.6g} ({why})")
 
 
 @dataclass(frozen=True)
@@ -224,7 +148,7 @@ class StageResult:
 
     def header(self) -> dict[str, Any]:
         """Plain-typed summary for the gains file and --json."""
-        return {"cost_before": _num(self.cost_before), "cost_after": _num(self.cost_after),
+        return {"cost_before": sig6(self.cost_before), "cost_after": sig6(self.cost_after),
                 "iterations": self.iterations, "evaluations": self.evaluations,
                 "stop_reason": self.stop_reason, "wall_s": round(self.wall_s, 2),
                 "particle_steps_per_s": round(self.particle_steps_per_s),
@@ -272,10 +196,6 @@ def flown_rate(stages: Iterable[StageResult]) -> float:
 ProgressFn = Callable[[str, PsoProgress, float], None]
 
 
-def _num(v: float) -> float:
-    return float(f"{float(v):.6g}")
-
-
 def tune(settings: TuneSettings, params: SimParams | None = None,
          initial: Gains | None = None, progress: ProgressFn | None = None,
          date: str | None = None, client: Client | None = None) -> TuneResult:
@@ -299,10 +219,10 @@ def tune(settings: TuneSettings, params: SimParams | None = None,
     results: list[StageResult] = []
     with _client(settings, client) as engine:
         threads = None if engine is None else 1  # a worker is one thread
-        warm = functools.partial(_evaluate_start, stage_cost_fn(
-            order[0], settings.controller, current, settings.plant, params, settings.steps,
-            settings.control, threads, settings.robust_plants, count_periods=True),
-            current.as_array()[stage_indices(settings.controller, order[0])])
+        warm = functools.partial(_evaluate_start, tuple(
+            (_cost_fn(stage, settings, params, current, threads),
+             current.as_array()[stage_indices(settings.controller, stage)])
+            for stage in order))
         compile_s = compile_kernels(engine, warm)
         for stage in order:
             res, current = _tune_stage(stage, settings, params, current, engine, threads,
@@ -323,23 +243,29 @@ def _client(settings: TuneSettings, client: Client | None) -> Iterator[Client | 
         yield own
 
 
-def _evaluate_start(cost_fn: Callable[..., Any], start: np.ndarray) -> None:
-    """The warm-up: one particle (the starting gains) through a stage's cost, with a
-    ceiling, as the PSO calls it, so every kernel it runs is compiled (or loaded)."""
-    cost_fn(start[None, :], np.array([np.inf]))
+def _evaluate_start(stages: tuple[tuple[Callable[..., Any], np.ndarray], ...]) -> None:
+    """The warm-up: one particle (the starting gains) through each stage's cost, with a
+    ceiling, as the PSO calls it, so every kernel they run is compiled (or loaded)."""
+    for cost_fn, start in stages:
+        cost_fn(start[None, :], np.array([np.inf]))
+
+
+def _cost_fn(stage: str, settings: TuneSettings, params: SimParams, current: Gains,
+             threads: int | None) -> functools.partial:
+    """The stage's batch cost (``objective.stage_cost_fn``) for these settings."""
+    return stage_cost_fn(stage, settings.controller, current, settings.plant, params,
+                         settings.steps, settings.control, threads, settings.robust_plants,
+                         count_periods=True, objective=settings.objective)
 
 
 def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: Gains,
                 client: Client | None, threads: int | None, progress: ProgressFn | None
                 ) -> tuple[StageResult, Gains]:
-    """One stage: PSO in the stage's box; while the best has a gain within
-    ``AT_BOUND_FRACTION`` of a bound that may move, widen that bound by ``WIDEN_FACTOR``
-    (not past a declared limit) and continue from the best found (one PSO run per
-    round, seeded with the best and the starting gains; the same rng throughout)."""
+    """One stage: PSO in the stage's box, widened where its best sits on a bound
+    (``bounds.widening_search``: one PSO run per round, seeded with the best and the
+    starting gains; the same rng throughout)."""
     ctrl = settings.controller
-    cost_fn = stage_cost_fn(stage, ctrl, current, settings.plant, params, settings.steps,
-                            settings.control, threads, settings.robust_plants,
-                            count_periods=True)
+    cost_fn = _cost_fn(stage, settings, params, current, threads)
     periods = sum(e.periods for e in cost_fn.keywords["exps"])
     index = stage_indices(ctrl, stage)
     names = stage_gain_names(ctrl, stage)
@@ -366,12 +292,8 @@ def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: 
     widened = search.widened
     improved = out.best_cost < cost_before
     kept = out.best_position  # used only if it improved on the start
-    final = []
-    for d, side in bound_hits(kept, bounds) if improved else ():
-        fixed = "user" if user[d] else "physical" if _at_limit(bounds, limits, d, side) \
-            else "widenings"
-        b = bounds.lower[d] if side == "lower" else bounds.upper[d]
-        final.append(BoundHit(names[d], side, float(b), float(kept[d]), fixed))
+    final = final_hits(kept, bounds, names, user, limits, widened,
+                       settings.max_widenings) if improved else []
     best_gains = current
     after = cost_before
     if improved:
@@ -387,105 +309,6 @@ def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: 
     return res, best_gains
 
 
-@dataclass(frozen=True)
-class WideningSearch:
-    """``widening_search``'s outcome: the last PSO run, the final box, totals over the
-    rounds, each widening ({gain, side, from, to, after_iteration}) and the best-cost
-    history of all rounds end to end."""
-
-    result: PsoResult
-    bounds: Bounds
-    iterations: int
-    evaluations: int
-    widened: tuple[dict[str, Any], ...]
-    history: np.ndarray
-
-
-def widening_search(cost: Callable[..., Any], bounds: Bounds, names: list[str],
-                    fixed: np.ndarray, limits: tuple[np.ndarray, np.ndarray],
-                    pso: PsoSettings, rng: np.random.Generator, seeds: np.ndarray,
-                    ceilings: bool, max_widenings: int,
-                    report: Callable[[PsoProgress], None] | None = None) -> WideningSearch:
-    """PSO over ``bounds``; while the best has a coordinate within ``AT_BOUND_FRACTION``
-    of a bound that may move (not ``fixed``, not on its ``limits``), widen that bound by
-    ``WIDEN_FACTOR`` (clipped to the limit) and run again from the best found (seeded
-    with it and ``seeds``), at most ``max_widenings`` times.  ``report`` gets progress
-    with the iteration counted over all rounds."""
-    widened: list[dict[str, Any]] = []
-    histories = []
-    iterations = evaluations = 0
-    start = seeds
-    for round_ in range(max_widenings + 1):
-        done = iterations
-
-        def on_progress(p: PsoProgress, done: int = done) -> None:
-            if report is not None:
-                report(dataclasses.replace(p, iteration=done + p.iteration))
-
-        out = minimise(cost, bounds, pso, rng, on_progress, seeds, ceilings)
-        iterations += out.iterations_run
-        evaluations += out.evaluations
-        histories.append(out.history_best_cost)
-        best = out.best_position
-        movable = [(d, side) for d, side in bound_hits(best, bounds)
-                   if not fixed[d] and not _at_limit(bounds, limits, d, side)]
-        if not movable or round_ == max_widenings:
-            break
-        lower, upper = bounds.lower.copy(), bounds.upper.copy()
-        for d, side in movable:
-            if side == "lower":
-                old, lower[d] = lower[d], max(lower[d] / WIDEN_FACTOR, limits[0][d])
-                new = lower[d]
-            else:
-                old, upper[d] = upper[d], min(upper[d] * WIDEN_FACTOR, limits[1][d])
-                new = upper[d]
-            widened.append({"gain": names[d], "side": side, "from": _num(old),
-                            "to": _num(new), "after_iteration": iterations})
-        bounds = Bounds(lower, upper, bounds.log_scale)
-        seeds = np.vstack((best, np.clip(start, lower, upper)))
-    return WideningSearch(out, bounds, iterations, evaluations, tuple(widened),
-                          np.concatenate(histories))
-
-
-def stage_gain_names(controller: str, stage: str) -> list[str]:
-    """"channel.term" of each searched gain of a stage, in ``stage_indices`` order."""
-    terms = registry.spec(controller).terms
-    return [f"{ch}.{t}" for ch in STAGE_CHANNELS[stage] for t in terms]
-
-
-def stage_limits(controller: str, stage: str) -> tuple[np.ndarray, np.ndarray]:
-    """(lower, upper) limits the widening never crosses, per searched gain: the
-    controller's declared physical or stability limits, else (0, inf)."""
-    spec = registry.spec(controller)
-    lo, hi = [], []
-    for name in stage_gain_names(controller, stage):
-        ch, _, t = name.partition(".")
-        a, b = spec.limit(ch, t)
-        lo.append(a)
-        hi.append(b)
-    return np.array(lo), np.array(hi)
-
-
-def bound_hits(x: np.ndarray, bounds: Bounds) -> list[tuple[int, str]]:
-    """(dimension, "lower"/"upper") of each coordinate within ``AT_BOUND_FRACTION`` of a
-    bound (relative to the bound)."""
-    out = []
-    for d, v in enumerate(x):
-        if v <= bounds.lower[d] * (1.0 + AT_BOUND_FRACTION):
-            out.append((d, "lower"))
-        elif v >= bounds.upper[d] / (1.0 + AT_BOUND_FRACTION):
-            out.append((d, "upper"))
-    return out
-
-
-def _at_limit(bounds: Bounds, limits: tuple[np.ndarray, np.ndarray], d: int,
-              side: str) -> bool:
-    """True if bound ``side`` of dimension ``d`` already sits on its declared limit."""
-    if side == "lower":
-        return bool(bounds.lower[d] <= limits[0][d])
-    return bool(bounds.upper[d] >= limits[1][d])
-
-
 def tuning_header(settings: TuneSettings, params: SimParams, results: list[StageResult],
                   date: str | None = None) -> dict[str, Any]:
     """The ``tuning:`` header of a tuned gains section (plain YAML types only)."""
@@ -496,17 +319,20 @@ def tuning_header(settings: TuneSettings, params: SimParams, results: list[Stage
         "controller": settings.controller,
         "plant": settings.plant,
         "robust_plants": list(settings.robust_plants),
+        "objective": settings.objective,
+        "disturbances": {st: [c.header() for c in disturbances_for(settings.objective, st)]
+                         for st in settings.stages},
         "ceilings": bool(settings.ceilings),
         "date": date or _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "seed": int(settings.seed),
         "workers": int(settings.workers),
         "stages": {r.stage: r.header() for r in results},
         "particle_steps_per_s": round(flown_rate(results)),
-        "pso": {k: (v if not isinstance(v, float) else _num(v)) for k, v in pso.items()},
-        "steps": {k: _num(v) for k, v in asdict(settings.steps).items()},
+        "pso": {k: (v if not isinstance(v, float) else sig6(v)) for k, v in pso.items()},
+        "steps": {k: sig6(v) for k, v in asdict(settings.steps).items()},
         "control": {k: v for k, v in asdict(settings.control).items() if k != "outer_loop"},
-        "control_dt_s": _num(params.control_dt_s),
-        "bounds_overrides": {k: [_num(a), _num(b)] for k, (a, b) in settings.bounds.items()},
+        "control_dt_s": sig6(params.control_dt_s),
+        "bounds_overrides": {k: [sig6(a), sig6(b)] for k, (a, b) in settings.bounds.items()},
         "max_widenings": int(settings.max_widenings),
         "at_bound": [h.header() for r in results for h in r.at_bound],
     }
