@@ -12,8 +12,8 @@ refuse (NaN, inf, out of range, unknown mode): they must change nothing.  Everyt
 (reads, unknown commands such as reboot, mission uploads, heartbeats, FTP, garbage) goes.
 
 What counts as state-changing, which parameters exist, their ranges and the modes come
-from the specification (the README's command list and its parameter and mode tables),
-never from the code under test.
+from the specification (the manual's command list and its parameter and mode tables,
+``docs/vehicle/``), never from the code under test.
 """
 
 from __future__ import annotations
@@ -25,42 +25,49 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-# The expectations below come from the vehicle's specification (README "Commands",
-# "Parameters" and "Modes" sections, MAVLink's common.xml), not from the code under test:
-# the fuzzer must not share a mistake with what it checks.  The parameter names, ranges
-# and modes are read from the README's tables, so the fuzz run checks the code against
-# what the README promises.
+# The expectations below come from the vehicle's specification (the manual's pages
+# docs/vehicle/commands.md, parameters.md and modes.md, MAVLink's common.xml), not from
+# the code under test: the fuzzer must not share a mistake with what it checks.  The
+# parameter names, ranges and modes are read from the manual's tables, so the fuzz run
+# checks the code against what the manual promises.
 C = mavlink2
-README = Path(__file__).resolve().parent.parent / "README.md"
-STATE_COMMANDS = frozenset({  # README "Commands": the ones that change the vehicle
+VEHICLE_DOCS = Path(__file__).resolve().parent.parent / "docs" / "vehicle"
+PARAMETERS_PAGE = VEHICLE_DOCS / "parameters.md"
+MODES_PAGE = VEHICLE_DOCS / "modes.md"
+PARAMETERS_HEADING = "## The parameter table"
+MODES_HEADING = "## The modes (HEARTBEAT custom_mode)"
+STATE_COMMANDS = frozenset({  # docs "Commands": the ones that change the vehicle
     C.MAV_CMD_COMPONENT_ARM_DISARM, C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_LAND,
     C.MAV_CMD_NAV_RETURN_TO_LAUNCH, C.MAV_CMD_MISSION_START, C.MAV_CMD_DO_SET_MODE,
     C.MAV_CMD_DO_REPOSITION, C.MAV_CMD_SET_MESSAGE_INTERVAL,  # may silence a stream
     C.MAV_CMD_DO_SET_MISSION_CURRENT,
 })
-CHANNELS = ("X", "Y", "Z", "ROLL", "PITCH", "YAW")  # README: "CH = X, Y, Z, ROLL, ..."
+CHANNELS = ("X", "Y", "Z", "ROLL", "PITCH", "YAW")  # docs: "CH = X, Y, Z, ROLL, ..."
 INTEGER_PARAMS = frozenset({"CTRL_TYPE", "FS_GCS_ENABLE", "DISARM_DELAY", "ARMING_CHECK",
                             "RTL_LOIT_TIME", "FENCE_ENABLE", "FENCE_TYPE", "FENCE_ACTION",
                             "RALLY_INCL_HOME"})
 """Whole-number parameters (ArduPilot's types for the ones it has)."""
 
 
-def readme_table(heading: str, text: str | None = None) -> list[list[str]]:
-    """The rows (cells stripped) of the first table under ``heading`` in the README."""
-    body = (text if text is not None else README.read_text()).split(heading, 1)[1]
+def spec_table(heading: str, text: str) -> list[list[str]]:
+    """The rows (cells stripped, code quotes removed) of the first table under
+    ``heading`` in ``text``."""
+    body = text.split(heading, 1)[1]
     rows: list[list[str]] = []
     for line in body.splitlines()[1:]:
         if line.startswith("|"):
-            rows.append([c.strip() for c in line.strip("|").split("|")])
+            rows.append([c.strip().strip("`") for c in line.strip("|").split("|")])
         elif rows:
             break
     return rows[2:]  # past the header and the rule
 
 
-def readme_param_ranges(text: str | None = None) -> dict[str, tuple[float, float]]:
-    """Parameter name -> (min, max) from the README's table ("PID_<CH>_KP/KI/KD" expanded)."""
+def spec_param_ranges(text: str | None = None) -> dict[str, tuple[float, float]]:
+    """Parameter name -> (min, max) from the manual's parameter table
+    ("PID_<CH>_KP/KI/KD" expanded); ``text`` defaults to docs/vehicle/parameters.md."""
+    text = text if text is not None else PARAMETERS_PAGE.read_text()
     ranges = {}
-    for name, _default, span, *_ in readme_table("### Parameters", text):
+    for name, _default, span, *_ in spec_table(PARAMETERS_HEADING, text):
         lo, hi = (float(v) for v in span.split(".."))
         head, _, terms = name.replace("<CH>", "{ch}").rpartition("_")
         for ch in CHANNELS if "<CH>" in name else ("",):
@@ -69,15 +76,17 @@ def readme_param_ranges(text: str | None = None) -> dict[str, tuple[float, float
     return ranges
 
 
-def readme_modes(text: str | None = None) -> frozenset[int]:
-    """The custom_mode numbers of the README's mode table."""
-    return frozenset(int(n) for row in readme_table("### Modes", text)
+def spec_modes(text: str | None = None) -> frozenset[int]:
+    """The custom_mode numbers of the manual's mode table; ``text`` defaults to
+    docs/vehicle/modes.md."""
+    text = text if text is not None else MODES_PAGE.read_text()
+    return frozenset(int(n) for row in spec_table(MODES_HEADING, text)
                      for n in row[0].split(","))
 
 
-PARAM_RANGES = readme_param_ranges()
+PARAM_RANGES = spec_param_ranges()
 PARAM_NAMES = frozenset(PARAM_RANGES)
-MODES = readme_modes()
+MODES = spec_modes()
 
 MOVING_TYPES = frozenset({"SET_MODE", "SET_POSITION_TARGET_LOCAL_NED",
                           "SET_POSITION_TARGET_GLOBAL_INT"})
@@ -94,11 +103,11 @@ INT_RANGES = {"uint8_t": (0, 2**8 - 1), "int8_t": (-(2**7), 2**7 - 1),
 FLOAT_MAX = {"float": 3.4e38, "double": 1.7e308}
 BAD_MODES = tuple(m for m in (1, 7, 8, 10, 11, 12, 13, 14, 15, 18, 42, 2**24)
                   if m not in MODES)
-"""Mode numbers the README's mode table does not list (and nonsense)."""
+"""Mode numbers the manual's mode table does not list (and nonsense)."""
 
 
 def refused_by_spec(name: str, value: float) -> bool:
-    """True if the README's parameter table rules ``value`` out for ``name``."""
+    """True if the manual's parameter table rules ``value`` out for ``name``."""
     lo, hi = PARAM_RANGES[name]
     if not math.isfinite(value) or not lo <= value <= hi:
         return True
@@ -106,7 +115,7 @@ def refused_by_spec(name: str, value: float) -> bool:
 
 
 def bad_param(rng: np.random.Generator) -> tuple[str, float]:
-    """A real parameter and a value the README rules out for it."""
+    """A real parameter and a value the manual rules out for it."""
     names = sorted(PARAM_RANGES)
     name = names[int(rng.integers(len(names)))]
     lo, hi = PARAM_RANGES[name]

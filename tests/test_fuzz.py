@@ -1,6 +1,6 @@
 """Fuzzing the real `autopilot` process: garbage and hostile MAVLink at a hovering vehicle
 (the packets: tests/mavlink_fuzz.py, what is sent, what is filtered out and why), and the
-fuzzer's own expectations checked against the specification (README)."""
+fuzzer's own expectations checked against the specification (the manual's tables)."""
 
 from __future__ import annotations
 
@@ -19,9 +19,9 @@ from tests.mavlink_fuzz import (
     Fuzzer,
     bad_param,
     moves_the_vehicle,
-    readme_modes,
-    readme_param_ranges,
     refused_by_spec,
+    spec_modes,
+    spec_param_ranges,
 )
 from tests.piloted import Piloted, hover_at
 from tests.test_autopilot_process import GUIDED
@@ -47,18 +47,20 @@ def test_fuzzer_is_seeded_and_filters_what_the_vehicle_would_obey():
                                                        473977420, 85455940, 5.0, 0))
 
 
-SAMPLE_README = """
-### Parameters
+SAMPLE_PARAMETERS = """
+## The parameter table
 
 | name | default | range | meaning |
 |------|---------|-------|---------|
 | CTRL_TYPE | 0 | 0..1 | active controller |
-| PID_<CH>_KP/KI/KD | shipped gains | 0..10000 | PID gains |
+| `PID_<CH>_KP/KI/KD` | shipped gains | 0..10000 | PID gains |
 | GUID_TIMEOUT | 1 | 0.1..10 | guided target age |
 
 Text after the table.
+"""
 
-### Modes (HEARTBEAT custom_mode)
+SAMPLE_MODES = """
+## The modes (HEARTBEAT custom_mode)
 
 | # | mode | on the ground | in the air |
 |---|------|---------------|------------|
@@ -67,15 +69,15 @@ Text after the table.
 """
 
 
-def test_fuzzer_reads_the_readmes_parameter_and_mode_tables():
+def test_fuzzer_reads_the_manuals_parameter_and_mode_tables():
     """The "may obey" filter and the refusable values come from the specification (the
-    README's tables), not from the code under test."""
-    ranges = readme_param_ranges(SAMPLE_README)
+    manual's tables), not from the code under test."""
+    ranges = spec_param_ranges(SAMPLE_PARAMETERS)
     assert ranges == {"CTRL_TYPE": (0, 1), "GUID_TIMEOUT": (0.1, 10.0),
                       **{f"PID_{ch}_{t}": (0, 10000) for ch in ("X", "Y", "Z", "ROLL",
                                                                "PITCH", "YAW")
                          for t in ("KP", "KI", "KD")}}
-    assert readme_modes(SAMPLE_README) == {0, 16, 17}
+    assert spec_modes(SAMPLE_MODES) == {0, 16, 17}
     assert PARAM_RANGES["WPNAV_SPEED"] == (10, 2000) and "IBSM_YAW_K2" in PARAM_RANGES
     assert {0, 3, 4, 6, 9} <= MODES and not MODES & set(BAD_MODES)
     rng = np.random.default_rng(1)
