@@ -18,7 +18,7 @@ from autopilot.mavlink.extra_messages import EXTRA_MESSAGES
 
 _EPS_S = 1e-9  # float slack so a step landing exactly on a slot counts as on time
 
-# Default rates, Hz (the README's "Messages" lists them). STATUSTEXT (events) and the
+# Default rates, Hz (docs/vehicle/messages.md lists them). STATUSTEXT (events) and the
 # on-change MISSION_CURRENT are sent by the vehicle outside the scheduler.
 # EKF_STATUS_REPORT and VIBRATION (ArduPilot's EXTRA3 stream) and RC_CHANNELS (its RC_CHAN
 # stream): ArduCopter's own SRn_* defaults are 0 Hz, and it streams them at the rate a

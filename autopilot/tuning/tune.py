@@ -282,8 +282,8 @@ def tune(settings: TuneSettings, params: SimParams | None = None,
     """Run the requested stages in order (inner before outer); returns tuned gains.
 
     ``initial`` defaults to the hand gains (``hand_gains``), so re-running the shipped
-    configuration reproduces the shipped gains (to the last digits, which depend on how
-    numba compiled the fast-math kernels; see the README); ``progress(stage,
+    configuration reproduces the shipped gains bit for bit (the kernels allow no fused
+    multiply-add or reassociation, docs/design.md section 3); ``progress(stage,
     pso_progress, particle_steps_per_s)`` is called after each iteration.  The PSO of
     stage k draws from ``numpy.random.default_rng([seed, k])``, so a seed fixes the
     whole run for one build of the kernels, wherever the swarm is evaluated: here, or
