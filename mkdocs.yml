@@ -57,6 +57,7 @@ nav:
   - The ground station: gcs.md
   - Mission, fleet and campaign files: formats.md
   - Controllers and tuning: tuning.md
+  - Sensors and the estimator: sensing.md
   - Campaigns: campaigns.md
   - Reliability and security: reliability.md
   - The paper and its errata:

@@ -1,0 +1,1 @@
+"""State estimation: the filter that turns sensor samples into the controllers' state."""
