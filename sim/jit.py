@@ -15,9 +15,9 @@ kernels then differed from the same campaign flown where they were compiled
 
 The compiled kernels are cached on disk, in a folder named after a hash of every kernel
 source file (``sim/``, ``autopilot/control/``, ``autopilot/estimation/``,
-``autopilot/flight/closed_loop.py``; the rest of ``autopilot/flight/`` is plain Python
-that no kernel calls): numba checks
-only a cached function's own file, so a kernel that inlines or calls code from another
+``autopilot/flight/closed_loop.py`` and ``sensed_loop.py``; the rest of
+``autopilot/flight/`` is plain Python that no kernel calls): numba checks only a cached
+function's own file, so a kernel that inlines or calls code from another
 file would otherwise keep stale code after that file changed. The folder is under
 ``$NUMBA_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/tricopter-autopilot`` (default
 ``~/.cache``); a changed source gets a new folder, so no cache ever needs deleting.
@@ -38,7 +38,7 @@ from numba import njit
 FASTMATH_FLAGS = frozenset({"nsz", "arcp"})
 _ROOT = Path(__file__).resolve().parent.parent
 KERNEL_SOURCES = ("sim", "autopilot/control", "autopilot/estimation",
-                  "autopilot/flight/closed_loop.py")
+                  "autopilot/flight/closed_loop.py", "autopilot/flight/sensed_loop.py")
 
 
 def kernel_source_hash() -> str:

@@ -105,24 +105,33 @@ def rotation_matrix(q: np.ndarray, R: np.ndarray) -> None:
 
 
 @kernel
+def strapdown(nav: np.ndarray, wx: float, wy: float, wz: float, fx: float, fy: float,
+              fz: float, dt_s: float) -> None:
+    """Advance ``nav`` (position 0:3, velocity 3:6, quaternion 6:10, as ``X_*``) by one
+    bias-corrected IMU sample: body rate rad/s and specific force m/s^2 over ``dt_s``,
+    the force rotated with the attitude at the start of the period."""
+    q = nav[X_QUAT:X_QUAT + 4]
+    an, ae, ad = quat_rotate(q[0], q[1], q[2], q[3], fx, fy, fz)
+    ad += GRAVITY_M_S2
+    nav[X_POS] += nav[X_VEL] * dt_s + 0.5 * an * dt_s * dt_s
+    nav[X_POS + 1] += nav[X_VEL + 1] * dt_s + 0.5 * ae * dt_s * dt_s
+    nav[X_POS + 2] += nav[X_VEL + 2] * dt_s + 0.5 * ad * dt_s * dt_s
+    nav[X_VEL] += an * dt_s
+    nav[X_VEL + 1] += ae * dt_s
+    nav[X_VEL + 2] += ad * dt_s
+    quat_mul_rotvec(q, wx * dt_s, wy * dt_s, wz * dt_s)
+
+
+@kernel
 def ekf_predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
                 dt_s: float, ep: np.ndarray) -> None:
     """Integrate one IMU sample (rad/s, m/s^2 body) over ``dt_s`` and propagate ``P``."""
     wx, wy, wz = (gyro[0] - x[X_GBIAS], gyro[1] - x[X_GBIAS + 1], gyro[2] - x[X_GBIAS + 2])
     fx, fy, fz = (accel[0] - x[X_ABIAS], accel[1] - x[X_ABIAS + 1],
                   accel[2] - x[X_ABIAS + 2])
-    q = x[X_QUAT:X_QUAT + 4]
     R = np.empty((3, 3))
-    rotation_matrix(q, R)
-    an, ae, ad = quat_rotate(q[0], q[1], q[2], q[3], fx, fy, fz)
-    ad += GRAVITY_M_S2
-    x[X_POS] += x[X_VEL] * dt_s + 0.5 * an * dt_s * dt_s
-    x[X_POS + 1] += x[X_VEL + 1] * dt_s + 0.5 * ae * dt_s * dt_s
-    x[X_POS + 2] += x[X_VEL + 2] * dt_s + 0.5 * ad * dt_s * dt_s
-    x[X_VEL] += an * dt_s
-    x[X_VEL + 1] += ae * dt_s
-    x[X_VEL + 2] += ad * dt_s
-    quat_mul_rotvec(q, wx * dt_s, wy * dt_s, wz * dt_s)
+    rotation_matrix(x[X_QUAT:X_QUAT + 4], R)
+    strapdown(x, wx, wy, wz, fx, fy, fz, dt_s)
     tau = ep[E_GPS_TAU]
     phi = math.exp(-dt_s / tau) if tau > 0 else 0.0
     x[X_GPSERR] *= phi

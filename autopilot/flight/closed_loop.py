@@ -136,11 +136,54 @@ def closed_loop_step(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
 
 
 @kernel(inline=True)
-def _diverged(x: np.ndarray) -> bool:
+def diverged(x: np.ndarray) -> bool:
+    """A non-finite state or a position beyond ``DIVERGED_M``."""
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
             return True
     return abs(x[0]) > DIVERGED_M or abs(x[1]) > DIVERGED_M or abs(x[2]) > DIVERGED_M
+
+
+@kernel(inline=True)
+def log_row(plant: int, x: np.ndarray, meas: np.ndarray, u: np.ndarray, act: np.ndarray,
+            cstate: np.ndarray, flags: int, row: np.ndarray) -> None:
+    """Write one ``LOG_*`` row of the true state after a period (``meas`` is refilled
+    with ``measure(plant, x)``)."""
+    for k in range(6):
+        row[k] = x[k]
+    measure(plant, x, meas)
+    row[6], row[7], row[8] = meas[6], meas[7], meas[8]
+    for k in range(4):
+        row[9 + k] = u[k]
+    if plant == PLANT_FULL:
+        row[13], row[14], row[15], row[16] = act[0], act[1], act[2], act[3]
+    row[17] = cstate[6]
+    row[18] = cstate[7]
+    row[19] = 1.0 if flags & 1 else 0.0
+
+
+@kernel(inline=True)
+def stop_after(stop_rule: int, flags: int, x: np.ndarray, u: np.ndarray, last: np.ndarray,
+               hover: float, stop_arg: np.ndarray, rest_time: float,
+               dt_ctrl: float) -> tuple[int, float]:
+    """(REASON_* to stop with, or -1 to fly on; the time rested so far) after a period,
+    by ``stop_rule`` (``run_closed_loop``); ``last`` the reference's last row."""
+    if diverged(x):
+        return REASON_DIVERGED, rest_time
+    if stop_rule == STOP_LANDED:
+        if (flags & 1) and u[0] < stop_arg[1] * hover:
+            rest_time += dt_ctrl
+            if rest_time >= stop_arg[0]:
+                return REASON_LANDED, rest_time
+        else:
+            rest_time = 0.0
+    elif stop_rule == STOP_REACHED:
+        d = math.sqrt((x[0] - last[0]) ** 2 + (x[1] - last[1]) ** 2
+                      + (x[2] - last[2]) ** 2)
+        v = math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2)
+        if d < stop_arg[0] and v < stop_arg[1]:
+            return REASON_REACHED, rest_time
+    return -1, rest_time
 
 
 @kernel(inline=True)
@@ -175,38 +218,13 @@ def _run_closed_loop_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarr
         if flags & 2:
             bad += 1
         if do_log:
-            row = log[i]
-            for k in range(6):
-                row[k] = x[k]
-            measure(plant, x, meas)
-            row[6], row[7], row[8] = meas[6], meas[7], meas[8]
-            for k in range(4):
-                row[9 + k] = u[k]
-            if plant == PLANT_FULL:
-                row[13], row[14], row[15], row[16] = act[0], act[1], act[2], act[3]
-            row[17] = cstate[6]
-            row[18] = cstate[7]
-            row[19] = 1.0 if flags & 1 else 0.0
+            log_row(plant, x, meas, u, act, cstate, flags, log[i])
         i += 1
-        if _diverged(x):
-            status[1] = REASON_DIVERGED
+        reason, rest_time = stop_after(stop_rule, flags, x, u, ref[n - 1], hover, stop_arg,
+                                       rest_time, dt_ctrl)
+        if reason >= 0:
+            status[1] = reason
             break
-        if stop_rule == STOP_LANDED:
-            if (flags & 1) and u[0] < stop_arg[1] * hover:
-                rest_time += dt_ctrl
-                if rest_time >= stop_arg[0]:
-                    status[1] = REASON_LANDED
-                    break
-            else:
-                rest_time = 0.0
-        elif stop_rule == STOP_REACHED:
-            last = ref[n - 1]
-            d = math.sqrt((x[0] - last[0]) ** 2 + (x[1] - last[1]) ** 2
-                          + (x[2] - last[2]) ** 2)
-            v = math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2)
-            if d < stop_arg[0] and v < stop_arg[1]:
-                status[1] = REASON_REACHED
-                break
     status[0] = i
     status[2] = bad
     if stop_arg.shape[0] > 2:
@@ -259,7 +277,7 @@ def _itae_run_body(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.
     for i in range(n):
         flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i],
                                  wind[i * wind_step], dt_ctrl, n_sub, meas, i > 0, u, act)
-        if (flags & 2) or _diverged(x):
+        if (flags & 2) or diverged(x):
             return penalty, i + 1
         _step_errors(plant, x, cstate, ref[i], meas, err)
         t_prev = i * dt_ctrl

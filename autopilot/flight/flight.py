@@ -16,6 +16,7 @@ from autopilot.control import registry
 from autopilot.control.allocation import hover_trim, mix
 from autopilot.control.gains import ControlSettings, Gains, default_gains, pack_control_settings
 from autopilot.control.layout import CTRL_STATE_SIZE
+from autopilot.estimation.output_predictor import NAV_SIZE
 from autopilot.flight.closed_loop import (
     LOG_ROTORS,
     LOG_SIZE,
@@ -25,10 +26,13 @@ from autopilot.flight.closed_loop import (
     STOP_NONE,
     run_closed_loop,
 )
+from autopilot.flight.sensed_loop import run_sensed_loop
+from autopilot.flight.sensing import SensingState
 from sim.environment import wind_series
 from sim.layout import PLANT_FULL, PLANT_NAMES, STATE_SIZE
 from sim.params import SimParams, pack_plant_params
 from sim.rigid_body import body_rates_to_euler_rates, euler_to_quat, quat_to_euler
+from sim.sensor_params import SensorParams
 
 
 @dataclass
@@ -39,6 +43,8 @@ class ChunkResult:
     reason: int
     nonfinite_control: int
     log: np.ndarray
+    estimate: np.ndarray = field(default_factory=lambda: np.zeros((0, NAV_SIZE)))
+    """Realistic sensing: the estimate per period (position, velocity, quaternion)."""
 
 
 @dataclass
@@ -52,6 +58,9 @@ class Flight:
     gains: dict[str, Gains] = field(default_factory=dict)
     rng: np.random.Generator | None = None
     t_s: float = 0.0
+    sensors: SensorParams | None = None
+    """None: the controllers read the true state (ideal sensing); else they fly on the
+    filter's estimate from these sensors (``flight.sensed_loop``)."""
 
     def __post_init__(self) -> None:
         if self.plant not in PLANT_NAMES:
@@ -69,6 +78,11 @@ class Flight:
         self.last_u = np.zeros(4)
         self.last_act = np.zeros(4)
         self._rest_s = np.zeros(3)
+        self.sensing: SensingState | None = None
+        if self.sensors is not None:
+            # a stream of its own (spawned: the gusts' draws are those of an ideal flight)
+            rng = self.rng.spawn(1)[0] if self.rng is not None else np.random.default_rng(0)
+            self.sensing = SensingState.create(self.sensors, rng, self.dt_s)
         self.place(0.0, 0.0, 0.0, 0.0)
 
     @property
@@ -95,6 +109,8 @@ class Flight:
         else:
             self.x[8] = yaw_rad
         self.cstate[:] = 0.0
+        if self.sensing is not None:
+            self.sensing.start(self.x[0:3], self.x[3:6], np.array(self.quaternion))
 
     def set_controller(self, name: str) -> None:
         """Switch control law: its integrators restart from zero, the shaped attitude
@@ -124,15 +140,25 @@ class Flight:
         self._rest_s[0], self._rest_s[1] = stop_arg
         if stop_rule != STOP_LANDED:
             self._rest_s[2] = 0.0
-        run_closed_loop(self.plant_kind, self._ctrl_type, self.x, self.cstate,
-                        self.pp, g, self.cs, np.ascontiguousarray(ref), wind, self.dt_s,
-                        self.substeps, out, stop_rule, self._rest_s, status)
+        est = np.zeros((0, NAV_SIZE))
+        if self.sensing is None:
+            run_closed_loop(self.plant_kind, self._ctrl_type, self.x, self.cstate,
+                            self.pp, g, self.cs, np.ascontiguousarray(ref), wind, self.dt_s,
+                            self.substeps, out, stop_rule, self._rest_s, status)
+        else:
+            normals = self.sensing.normals(n)
+            est = np.zeros((n if log else 0, NAV_SIZE))
+            run_sensed_loop(self.plant_kind, self._ctrl_type, self.x, self.cstate,
+                            self.pp, g, self.cs, np.ascontiguousarray(ref), wind, self.dt_s,
+                            self.substeps, out, stop_rule, self._rest_s, status,
+                            self.sensing, normals, est)
+            self.sensing.keep_unused(normals, int(status[0]))
         steps = int(status[0])
         self.t_s += steps * self.dt_s
         if log and steps:
             self.last_u = out[steps - 1, LOG_U:LOG_U + 4].copy()
             self.last_act = out[steps - 1, LOG_ROTORS:LOG_TILT + 1].copy()
-        return ChunkResult(steps, int(status[1]), int(status[2]), out[:steps])
+        return ChunkResult(steps, int(status[1]), int(status[2]), out[:steps], est[:steps])
 
     # -- readings -------------------------------------------------------------------
 

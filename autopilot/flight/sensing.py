@@ -1,0 +1,116 @@
+"""The sensing arrays one realistic flight keeps between chunks: the sensors' own state,
+the filter, the output predictor, the sample ring and the random stream.
+
+``SensingState.start`` sets them for a vehicle at a known state (the filter starts there
+with its initial spreads, as after an EKF origin is set); ``normals`` hands the flight
+kernel the standard normals of the next periods, keeping those a chunk did not use for
+the next one, so a flight flown in chunks is the flight flown in one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from autopilot.estimation.ekf import D_SIZE, X_SIZE, ekf_init
+from autopilot.estimation.ekf_params import EkfParams, matched_ekf_params, pack_ekf_params
+from autopilot.estimation.output_predictor import NAV_SIZE
+from autopilot.flight.sensed_loop import COUNTERS_SIZE, K_GPS_EVERY, K_LAG
+from sim.sensor_models import (
+    NORMALS_PER_STEP,
+    SAMPLE_SIZE,
+    earth_field_ned,
+    initial_sensor_state,
+)
+from sim.sensor_params import (
+    SensorParams,
+    gps_lag_periods,
+    gps_period_steps,
+    pack_sensor_params,
+)
+
+
+@dataclass
+class SensingState:
+    """Everything ``sensed_loop.run_sensed_loop`` reads and advances (module docstring)."""
+
+    sensors: SensorParams
+    filter: EkfParams
+    rng: np.random.Generator
+    dt_s: float
+    sp: np.ndarray = field(init=False)
+    ep: np.ndarray = field(init=False)
+    earth: np.ndarray = field(init=False)
+    sstate: np.ndarray = field(init=False)
+    samples: np.ndarray = field(init=False)
+    ekf_x: np.ndarray = field(init=False)
+    ekf_P: np.ndarray = field(init=False)
+    nav: np.ndarray = field(init=False)
+    nav_ring: np.ndarray = field(init=False)
+    prev: np.ndarray = field(init=False)
+    counters: np.ndarray = field(init=False)
+    ratios: np.ndarray = field(init=False)
+    fused: np.ndarray = field(init=False)
+    pending: np.ndarray = field(init=False)
+
+    @classmethod
+    def create(cls, sensors: SensorParams, rng: np.random.Generator, dt_s: float,
+               filter_params: EkfParams | None = None) -> SensingState:
+        """Sensing for ``sensors`` (validated), the filter matched to them by default."""
+        sensors.check()
+        return cls(sensors, filter_params or matched_ekf_params(sensors), rng, dt_s)
+
+    def __post_init__(self) -> None:
+        self.sp = pack_sensor_params(self.sensors)
+        self.ep = pack_ekf_params(self.filter)
+        self.earth = np.array(earth_field_ned(self.sp))
+        lag = gps_lag_periods(self.sensors, self.dt_s)
+        self.samples = np.zeros((lag + 1, SAMPLE_SIZE))
+        self.nav_ring = np.zeros((lag, NAV_SIZE))
+        self.ekf_x = np.zeros(X_SIZE)
+        self.ekf_P = np.zeros((D_SIZE, D_SIZE))
+        self.nav = np.zeros(NAV_SIZE)
+        self.prev = np.zeros(7)
+        self.counters = np.zeros(COUNTERS_SIZE, dtype=np.int64)
+        self.counters[K_GPS_EVERY] = gps_period_steps(self.sensors, self.dt_s)
+        self.counters[K_LAG] = lag
+        self.ratios = np.zeros(4)
+        self.fused = np.zeros(3, dtype=np.int64)
+        self.sstate = initial_sensor_state(self.sp, self.rng)
+        self.pending = np.zeros((0, NORMALS_PER_STEP))
+
+    def start(self, pos: np.ndarray, vel: np.ndarray, q: np.ndarray) -> None:
+        """The filter and the output predictor at this true state, the rings cleared;
+        the sensors keep their turn-on biases."""
+        ekf_init(self.ekf_x, self.ekf_P, np.asarray(pos, float), np.asarray(vel, float),
+                 np.asarray(q, float), self.ep)
+        self.nav[:] = self.ekf_x[:NAV_SIZE]
+        self.nav_ring[:] = self.nav
+        self.samples[:] = 0.0
+        self.prev[0:4] = q
+        self.prev[4:7] = vel
+        self.counters[0] = 0
+        self.ratios[:] = 0.0
+        self.fused[:] = 0
+
+    def normals(self, n: int) -> np.ndarray:
+        """(n, NORMALS_PER_STEP) draws for the next ``n`` periods: the pending ones
+        first, then fresh ones."""
+        have = self.pending.shape[0]
+        if have >= n:
+            out, self.pending = self.pending[:n], self.pending[n:]
+            return np.ascontiguousarray(out)
+        fresh = self.rng.standard_normal((n - have, NORMALS_PER_STEP))
+        out = np.vstack((self.pending, fresh)) if have else fresh
+        self.pending = self.pending[:0]
+        return out
+
+    def keep_unused(self, normals: np.ndarray, used: int) -> None:
+        """Put back the draws of the periods a chunk did not fly."""
+        if used < normals.shape[0]:
+            self.pending = np.vstack((normals[used:], self.pending))
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The output predictor's (position NED m, velocity NED m/s, quaternion) now."""
+        return self.nav[0:3].copy(), self.nav[3:6].copy(), self.nav[6:10].copy()
