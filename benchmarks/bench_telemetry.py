@@ -28,7 +28,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from autopilot.cli.run import build_app, build_parser  # noqa: E402
+from autopilot.cli.run_app import build_app  # noqa: E402
+from autopilot.cli.run_options import build_parser  # noqa: E402
 from autopilot.mavlink.vehicle_protocol import BROADCAST  # noqa: E402
 
 SLICE_S = 0.05

@@ -16,15 +16,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.cli.fleet import FleetLoop, sysids_text
 from autopilot.cli.options import OptionError
 from autopilot.cli.realtime import RealtimeLoop
-from autopilot.cli.run import build_app, build_parser, fleet_endpoints, sdk_ports_left_out
+from autopilot.cli.run_app import build_app
+from autopilot.cli.run_endpoints import fleet_endpoints, sdk_ports_left_out
+from autopilot.cli.run_options import build_parser
 from autopilot.control.gains import default_gains
 from autopilot.flight.flight import Flight
-from autopilot.mavlink.param_server import (
-    ParamFileError,
-    ParamSections,
-    ParamServer,
-    load_param_sections,
-)
+from autopilot.mavlink.param_file import ParamFileError, ParamSections, load_param_sections
+from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.params_table import param_specs
 from autopilot.mavlink.vehicle_protocol import VehicleProtocol
 from autopilot.mission.geo import global_to_local

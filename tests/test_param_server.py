@@ -8,13 +8,9 @@ import os
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.mavlink.param_server import (
-    ParamFileError,
-    ParamServer,
-    ParamSpec,
-    load_params,
-    save_params,
-)
+from autopilot.mavlink.param_file import ParamFileError, load_params, save_params
+from autopilot.mavlink.param_server import ParamServer
+from autopilot.mavlink.param_spec import ParamSpec
 
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
 INT32 = mavlink2.MAV_PARAM_TYPE_INT32

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.cli.run import given_params
+from autopilot.cli.run_app import build_app
+from autopilot.cli.run_options import build_parser, given_params
 from autopilot.control.layout import (
     C_G,
     C_GROUND_IDLE,
@@ -335,8 +336,6 @@ def test_the_whole_list_is_served_with_contiguous_indices(rig):
 
 
 def test_a_saved_sysid_is_the_next_starts_unless_the_command_line_gives_one(tmp_path):
-    from autopilot.cli.run import build_app, build_parser
-
     path = tmp_path / "params.yaml"
     path.write_text("SYSID_THISMAV: 6\nMAV_SYSID: 6\nBATT_CAPACITY: 2200\n")
     base = ["--params", str(path), "--out", "udpout:127.0.0.1:45999", "--listen", "none",

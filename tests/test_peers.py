@@ -402,7 +402,7 @@ def check_loopback_only(pid: int) -> None:
 
 def test_listen_option_defaults_and_none():
     from autopilot.cli.options import OptionError
-    from autopilot.cli.run import endpoints_from_args
+    from autopilot.cli.run_endpoints import endpoints_from_args
 
     urls = [e.url for e in endpoints_from_args(None, None)]
     assert urls == ["udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540",

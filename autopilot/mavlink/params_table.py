@@ -30,7 +30,7 @@ from autopilot.control import registry
 from autopilot.control.gains import ControlSettings, Gains
 from autopilot.control.layout import CHANNELS
 from autopilot.mavlink import params_ardupilot, params_battery, params_shaping
-from autopilot.mavlink.param_server import ParamSpec
+from autopilot.mavlink.param_spec import ParamSpec
 from autopilot.mavlink.params_fence import apply_fence_param, fence_param_specs
 from autopilot.vehicle.vehicle import Vehicle, VehicleSettings
 
