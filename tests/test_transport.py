@@ -8,7 +8,8 @@ import time
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.link.transport import Endpoint, UdpLinks, parse_endpoint
+from autopilot.link.endpoints import Endpoint, parse_endpoint
+from autopilot.link.transport import UdpLinks
 
 KEY = bytes(range(32))
 OTHER_KEY = bytes(range(1, 33))

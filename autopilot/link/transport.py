@@ -2,53 +2,9 @@
 
 This is the only MAVLink module that does socket I/O (and, for signing timestamps,
 reads the wall clock through an injectable ``clock``). Everything it returns is a
-decoded pymavlink message; the vehicle's protocol handlers decide what to answer.
-
-Peers (``autopilot.link.peers``): a peer is ``(socket_index, (ip, port))``.
-- Every ``udpout`` endpoint gets telemetry (``broadcast``) from the start, always.
-- A sender becomes a telemetry peer only by sending a HEARTBEAT that ``trusted`` accepts
-  (with signing on, a correctly signed one), as ground stations and SDKs do; its trusted
-  messages keep it one; ``PeerPolicy.ttl_s`` (10 s) of silence ends it; at most
-  ``max_peers`` (16): the next is refused (counted in ``stats.peers_refused``, logged
-  once) and gets replies only.
-- Anyone else who sends a valid message is a contact: ``send`` answers it on the socket
-  it wrote to (as pymavlink's ``udpin`` does), ``broadcast`` never reaches it; contacts
-  expire as peers do and at most ``max_contacts`` (64) are kept.
-Silence is measured on the clock ``receive(now_s)`` is given, in link seconds (the
-vehicle's real-time loop passes its link clock: simulated time / speedup, i.e. wall
-seconds, unless ``--link-timeouts sim``); without ``now_s``, ``link_clock()``
-(monotonic wall seconds by default).  Each peer has its own pymavlink ``MAVLink``
-object, used both to parse what it sends (per-peer stream state) and to number what we
-send it: sequence numbers are per peer, so each sees a gapless seq whatever the others
-were sent (direct replies included), as from a link of its own; ArduPilot numbers per
-channel, and every peer here is one.  Sending packs a message once
-(``autopilot.link.framing``: the bytes ``msg.pack(mav)`` would make, at a fraction of
-the cost) and frames it once per distinct seq: the udpout endpoints that got the same
-broadcasts share one packet; signed, each peer's packet is signed on its own (its own
-timestamp).  Each UDP datagram is parsed on its own: a
-truncated packet at the end of a datagram is a parse error, never glued to the next
-datagram.
-
-Binding: a ``udpin`` socket binds to the address given (0.0.0.0 only if the URL says
-so); a ``udpout`` socket binds to loopback for a loopback destination, else to the
-address of the interface that routes to the destination, never to the wildcard.
-
-Signing (MAVLink 2, pymavlink's built-in implementation): with ``signing_key`` (32
-bytes) every outgoing message is signed, sharing one ``MAVLinkSigning`` state (key,
-link id, monotonic timestamp in 10 us units since 2015-01-01, replay table) across
-all peers. Incoming messages:
-- good signature: returned, ``trusted(msg)`` is True;
-- no signature (or MAVLink 1): returned but ``trusted(msg)`` is False and counted in
-  ``stats.unsigned_received`` - the vehicle may answer reads but must refuse state
-  changes;
-- bad signature or replayed/old timestamp: dropped, counted in
-  ``stats.bad_signatures``. (pymavlink itself would either raise "Invalid signature"
-  or, with an allow-unsigned callback, silently pass it as unsigned; we check the
-  header's signed flag against ``msg._signed`` to tell the cases apart.) pymavlink
-  records a stream's timestamp before it checks the signature, so after a bad one the
-  stream's timestamp is put back to that of its last good message: otherwise a single
-  forged packet with a future timestamp would lock the real sender out as "replayed".
-Without a key every message is trusted and nothing is signed.
+decoded pymavlink message; the vehicle's protocol handlers decide what to answer.  Who
+gets telemetry and who only replies (``autopilot.link.peers``), per-peer sequence
+numbers, binding and signing (``autopilot.link.signing``): docs/link.md.
 """
 
 from __future__ import annotations
@@ -65,16 +21,14 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.link.endpoints import Address, Endpoint, parse_endpoint, resolve, source_ip
 from autopilot.link.framing import frame, payload_of, record_packed, trim
 from autopilot.link.peers import PeerPolicy, PeerTable
+from autopilot.link.signing import LinkSigning
 
-__all__ = ["Address", "Endpoint", "LinkStats", "Message", "Peer", "PeerPolicy", "UdpLinks",
-           "parse_endpoint"]
+__all__ = ["LinkStats", "Message", "Peer", "UdpLinks"]
 
 Message = mavlink2.MAVLink_message
 Peer = tuple[int, Address]
 
-SIGNING_KEY_LEN = 32
-SIGNING_EPOCH_UNIX_S = 1420070400  # 2015-01-01T00:00:00Z, MAVLink signing epoch
-_MAX_DATAGRAM = 65535
+MAX_DATAGRAM = 65535
 
 
 @dataclass
@@ -95,14 +49,8 @@ class LinkStats:
     expired: int = 0  # peers and contacts dropped after PeerPolicy.ttl_s of silence
 
 
-def _allow_unsigned(mav: mavlink2.MAVLink, msg_id: int) -> bool:
-    """Let unsigned messages through pymavlink; UdpLinks flags them instead of dropping."""
-    del mav, msg_id
-    return True
-
-
 class UdpLinks:
-    """Non-blocking UDP links for one MAVLink component (see the module docstring).
+    """Non-blocking UDP links for one MAVLink component (docs/link.md).
 
     ``endpoints`` are Endpoint objects or URLs. ``clock`` (Unix seconds) only feeds
     the signing timestamp; ``link_clock`` (s) is the peers' clock when ``receive`` is
@@ -130,28 +78,14 @@ class UdpLinks:
         self.sysid = sysid
         self.compid = compid
         self.stats = LinkStats()
-        self._clock = clock
         self._link_clock = link_clock
         self._max_datagrams = max_datagrams
-        self._signing: mavlink2.MAVLinkSigning | None = None
-        if signing_key is not None:
-            key = bytes(signing_key)
-            if len(key) != SIGNING_KEY_LEN:
-                raise ValueError(f"signing key must be {SIGNING_KEY_LEN} bytes, got {len(key)}")
-            if not 0 <= link_id <= 255:
-                raise ValueError("link_id must be 0..255")
-            signing = mavlink2.MAVLinkSigning()
-            signing.secret_key = key
-            signing.sign_outgoing = True
-            signing.link_id = link_id
-            signing.allow_unsigned_callback = _allow_unsigned
-            signing.timestamp = self._signing_now()
-            self._signing = signing
+        self._signing = (None if signing_key is None
+                         else LinkSigning(signing_key, link_id, clock))
         self._socks: list[socket.socket] = []
         self._table: PeerTable[mavlink2.MAVLink] = PeerTable(peer_policy)
         self._targets: list[tuple[Peer, mavlink2.MAVLink]] | None = None  # broadcast's
         self._refusal_logged = False
-        self._good_stamps: dict[tuple[int, int, int], int] = {}  # stream -> last good
         self._closed = False
         try:
             for index, endpoint in enumerate(self.endpoints):
@@ -186,11 +120,8 @@ class UdpLinks:
         mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         mav.robust_parsing = True
         if self._signing is not None:
-            mav.signing = self._signing
+            mav.signing = self._signing.state
         return mav
-
-    def _signing_now(self) -> int:
-        return max(0, int((self._clock() - SIGNING_EPOCH_UNIX_S) * 100_000))
 
     # ---- queries -------------------------------------------------------------------
 
@@ -231,7 +162,7 @@ class UdpLinks:
         None); peers and contacts silent for longer than the policy's ``ttl_s`` are
         dropped first. Bad data, unknown message ids and badly signed messages are
         counted and dropped. Valid messages make their sender a contact, a trusted
-        HEARTBEAT a telemetry peer (see the module docstring).
+        HEARTBEAT a telemetry peer (docs/link.md).
         """
         self._check_open()
         now = self._link_clock() if now_s is None else now_s
@@ -243,7 +174,7 @@ class UdpLinks:
         for index, sock in enumerate(self._socks):
             for _ in range(self._max_datagrams):
                 try:
-                    data, addr = sock.recvfrom(_MAX_DATAGRAM)
+                    data, addr = sock.recvfrom(MAX_DATAGRAM)
                 except BlockingIOError:
                     break
                 except (ConnectionRefusedError, ConnectionResetError):
@@ -311,30 +242,13 @@ class UdpLinks:
             return False
         if self._signing is None:
             return True
-        signed_flag = bool(msg._header.incompat_flags & mavlink2.MAVLINK_IFLAG_SIGNED)
-        is_good = bool(getattr(msg, "_signed", False))
-        if signed_flag:
-            buf = msg.get_msgbuf()
-            stream = (buf[-13], msg.get_srcSystem(), msg.get_srcComponent())
-            if is_good:
-                self._good_stamps[stream] = int.from_bytes(buf[-12:-6], "little")
-                return True
-            self._restore_stamp(stream)
+        verdict = self._signing.check(msg)
+        if verdict == "bad":
             self.stats.bad_signatures += 1
             return False
-        if not is_good:
+        if verdict == "unsigned":
             self.stats.unsigned_received += 1
         return True
-
-    def _restore_stamp(self, stream: tuple[int, int, int]) -> None:
-        """Undo what a badly signed packet did to the replay table (see module doc)."""
-        assert self._signing is not None
-        stamps = self._signing.stream_timestamps
-        good = self._good_stamps.get(stream)
-        if good is None:
-            stamps.pop(stream, None)
-        else:
-            stamps[stream] = good
 
     # ---- send ----------------------------------------------------------------------
 
@@ -391,9 +305,10 @@ class UdpLinks:
         """
         msg_id, crc_extra, payload = payload_of(msg)
         payload = trim(payload)
-        signing = self._signing
-        if signing is not None:
-            signing.timestamp = max(signing.timestamp, self._signing_now())
+        signing = None
+        if self._signing is not None:
+            self._signing.advance()
+            signing = self._signing.state
         sysid, compid, socks = self.sysid, self.compid, self._socks
         last_seq, buf = -1, b""
         packets: dict[int, bytes] | None = None  # more than one seq among the targets
