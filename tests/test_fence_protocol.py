@@ -9,7 +9,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mavlink.mission_server import MissionServer
-from autopilot.mavlink.telemetry import CAPABILITIES
+from autopilot.mavlink.vehicle_identity import CAPABILITIES
 from autopilot.mission.fence import FenceCircle, FencePolygon, RallyPoint
 from autopilot.mission.geo import local_to_global
 from autopilot.mission.mav_item import MavItem

@@ -12,7 +12,7 @@ from autopilot.flight.flight import Flight
 from autopilot.mavlink.mission_server import item_to_message
 from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.params_table import apply_param, gain_names, param_specs
-from autopilot.mavlink.telemetry import CAPABILITIES
+from autopilot.mavlink.vehicle_identity import CAPABILITIES
 from autopilot.mavlink.vehicle_protocol import BROADCAST, VehicleProtocol
 from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.geo import deg_to_e7, local_to_global

@@ -3,7 +3,7 @@
 Units are ArduPilot's (mAh, V, s).  BATT_CAPACITY is the pack the remaining percentage
 of SYS_STATUS and BATTERY_STATUS counts from; BATT_LOW_VOLT / BATT_LOW_MAH and
 BATT_CRT_VOLT / BATT_CRT_MAH (0 off) set BATTERY_STATUS's charge_state LOW / CRITICAL
-(``telemetry.Battery``).  BATT_MONITOR is 4 ("Analog Voltage and Current", what the
+(``battery.Battery``).  BATT_MONITOR is 4 ("Analog Voltage and Current", what the
 model reports) and takes no other value; ArduCopter's default is 0, no monitor, and
 QGroundControl's power and safety pages hide the battery settings then.  The failsafe
 actions (BATT_FS_LOW_ACT, BATT_FS_CRT_ACT), BATT_ARM_VOLT / BATT_ARM_MAH and

@@ -7,9 +7,8 @@ simulated time.  Global positions come from the local position and home
 (``autopilot.mission.geo``).  SERVO_OUTPUT_RAW follows ArduPilot's tri frame: outputs 1, 2 and 4
 are the front-right, front-left and tail motors (PWM 1000 + 1000 * speed / max speed),
 output 7 the tail servo (1500 +/- 500 over the servo's range); the other outputs are
-0 until a mission's DO_SET_SERVO sets them (``vehicle.servo_pwm``).  The battery is a simple
-3S model whose current follows thrust; its capacity and low/critical thresholds are the
-BATT_* parameters (``Battery``, ``params_battery``).
+0 until a mission's DO_SET_SERVO sets them (``vehicle.servo_pwm``).  The battery is
+``autopilot.mavlink.battery.Battery``.
 
 While the vehicle boots (``vehicle.ready`` False: its flight kernels load), HEARTBEAT
 says ``MAV_STATE_BOOT``, EKF_STATUS_REPORT has only ``EKF_UNINITIALIZED`` set and
@@ -37,49 +36,28 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.mavlink.battery import BATTERY_CELLS, Battery
 from autopilot.mavlink.extra_messages import ProtocolVersionMessage
 from autopilot.mavlink.mission_bridge import MissionBridge
+from autopilot.mavlink.vehicle_identity import (
+    CAPABILITIES,
+    CONTROL_BITS,
+    FLIGHT_SW_VERSION,
+    MAV_AUTOPILOT_ARDUPILOTMEGA,
+    MAV_TYPE_TRICOPTER,
+    MAVLINK_MAX_VERSION,
+    MAVLINK_MIN_VERSION,
+    MAVLINK_VERSION,
+    SENSORS,
+)
 from autopilot.mission.geo import deg_to_e7, local_to_global
 from autopilot.mission.model import Home
 from autopilot.vehicle.modes import MISSION_MODES
-from autopilot.vehicle.settings import BatterySettings
 from autopilot.vehicle.vehicle import MissionState, Vehicle
 from sim.params import P_SERVO_LIM, P_WMAX
 
 Message = mavlink2.MAVLink_message
 
-MAV_TYPE_TRICOPTER = mavlink2.MAV_TYPE_TRICOPTER
-MAV_AUTOPILOT_ARDUPILOTMEGA = mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
-FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | mavlink2.FIRMWARE_VERSION_TYPE_DEV
-"""0.1.0-dev as AUTOPILOT_VERSION packs it (major, minor, patch, type)."""
-
-SENSORS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-           | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG
-           | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-           | mavlink2.MAV_SYS_STATUS_SENSOR_GPS
-           | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-           | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-           | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
-           | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-           | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-           | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-           | mavlink2.MAV_SYS_STATUS_AHRS
-           | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY
-           | mavlink2.MAV_SYS_STATUS_PREARM_CHECK)
-CONTROL_BITS = (mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-                | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-                | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
-                | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-                | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-                | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
-CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
 UINT16_MAX = 65535
 INT16_MAX = 32767
 
@@ -103,69 +81,6 @@ VIBE_IDLE_M_S2 = (0.3, 0.3, 0.5)
 """Added with the motors at their armed idle, m/s/s."""
 VIBE_HOVER_M_S2 = (1.5, 1.5, 2.5)
 """Added in flight at hover thrust (scales with thrust / hover thrust, up to 2x), m/s/s."""
-
-MAVLINK_VERSION, MAVLINK_MIN_VERSION, MAVLINK_MAX_VERSION = 200, 100, 200
-
-BATTERY_CAPACITY_MAH = BatterySettings().capacity_mah  # the default BATT_CAPACITY
-BATTERY_CELLS = 3
-CELL_FULL_V, CELL_EMPTY_V = 4.2, 3.5
-HOVER_CURRENT_A, IDLE_CURRENT_A, BASE_CURRENT_A = 8.0, 1.0, 0.3
-SAG_OHM = 0.015
-
-
-class Battery:
-    """Charge used by a current that follows thrust, integrated on simulated time.
-
-    The pack's capacity and warning thresholds are the vehicle's
-    ``settings.battery`` (the BATT_* parameters, ``params_battery``), read when asked, so
-    a BATT_CAPACITY change rescales the remaining charge at once.
-    """
-
-    def __init__(self, vehicle: Vehicle | None = None) -> None:
-        self._vehicle = vehicle
-        self.consumed_mah = 0.0
-        self.current_a = BASE_CURRENT_A
-        self._t_s: float | None = None
-
-    def update(self, t_s: float, vehicle: Vehicle) -> None:
-        """Integrate up to ``t_s`` at the present current, then take the new current."""
-        if self._t_s is not None and t_s > self._t_s:
-            self.consumed_mah += self.current_a * (t_s - self._t_s) / 3.6
-        self._t_s = t_s
-        if vehicle.flying:
-            u1 = max(float(vehicle.flight.last_u[0]), 0.0)
-            frac = u1 / vehicle.flight.hover_thrust_n
-            self.current_a = IDLE_CURRENT_A + (HOVER_CURRENT_A - IDLE_CURRENT_A) * frac ** 1.5
-        else:
-            self.current_a = IDLE_CURRENT_A if vehicle.armed else BASE_CURRENT_A
-
-    @property
-    def settings(self) -> BatterySettings:
-        """The pack and its thresholds (the vehicle's, or the defaults without one)."""
-        return BatterySettings() if self._vehicle is None else self._vehicle.settings.battery
-
-    @property
-    def remaining(self) -> float:
-        """State of charge, 0..1."""
-        capacity = self.settings.capacity_mah
-        return min(max(1.0 - self.consumed_mah / capacity, 0.0), 1.0)
-
-    @property
-    def charge_state(self) -> int:
-        """MAV_BATTERY_CHARGE_STATE: CRITICAL or LOW past a BATT_* threshold, else OK."""
-        b, volts = self.settings, self.voltage_v
-        left = b.capacity_mah - self.consumed_mah
-        if (0 < volts < b.crt_volt_v) or (b.crt_mah > 0 and left < b.crt_mah):
-            return mavlink2.MAV_BATTERY_CHARGE_STATE_CRITICAL
-        if (0 < volts < b.low_volt_v) or (b.low_mah > 0 and left < b.low_mah):
-            return mavlink2.MAV_BATTERY_CHARGE_STATE_LOW
-        return mavlink2.MAV_BATTERY_CHARGE_STATE_OK
-
-    @property
-    def voltage_v(self) -> float:
-        """Pack voltage under load (V)."""
-        cell = CELL_EMPTY_V + (CELL_FULL_V - CELL_EMPTY_V) * self.remaining
-        return BATTERY_CELLS * cell - SAG_OHM * self.current_a
 
 
 def heading_cdeg(yaw_rad: float) -> int:

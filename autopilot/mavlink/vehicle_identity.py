@@ -1,0 +1,41 @@
+"""What the vehicle says it is, as ArduPilot would: HEARTBEAT type and autopilot, the
+AUTOPILOT_VERSION firmware version and protocol capabilities, SYS_STATUS sensor bits
+and the PROTOCOL_VERSION numbers."""
+
+from __future__ import annotations
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+MAV_TYPE_TRICOPTER = mavlink2.MAV_TYPE_TRICOPTER
+MAV_AUTOPILOT_ARDUPILOTMEGA = mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
+FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | mavlink2.FIRMWARE_VERSION_TYPE_DEV
+"""0.1.0-dev as AUTOPILOT_VERSION packs it (major, minor, patch, type)."""
+
+SENSORS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG
+           | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+           | mavlink2.MAV_SYS_STATUS_SENSOR_GPS
+           | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+           | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+           | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+           | mavlink2.MAV_SYS_STATUS_AHRS
+           | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY
+           | mavlink2.MAV_SYS_STATUS_PREARM_CHECK)
+CONTROL_BITS = (mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+                | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+                | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+                | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+                | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+                | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
+CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+MAVLINK_VERSION, MAVLINK_MIN_VERSION, MAVLINK_MAX_VERSION = 200, 100, 200
