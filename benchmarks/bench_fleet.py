@@ -37,26 +37,25 @@ Prints:
 from __future__ import annotations
 
 import argparse
-import cProfile
 import math
 import os
-import pstats
 import signal
-import socket
 import statistics
-import struct
 import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.fleet_listener import Listener, sdk_sinks  # noqa: E402
+from benchmarks.fleet_profile import PROFILE_ENV, as_vehicle, print_profile  # noqa: E402
+
 CLK_TCK = os.sysconf("SC_CLK_TCK")
-HEARTBEAT_ID, SYSTEM_TIME_ID = 0, 2
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE = 3, 4
-_U32 = struct.Struct("<I")
 
 
 def cpu_seconds(pid: int) -> float:
@@ -71,100 +70,6 @@ def rss_mb(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
     return math.nan
-
-
-@dataclass
-class VehicleSeen:
-    """What the listener knows of one sysid."""
-
-    first_hb_s: float | None = None
-    status: int = -1
-    addr: tuple[str, int] | None = None
-    heartbeats: int = 0  # in the window
-    packets: int = 0  # in the window
-    sim: list[tuple[float, float]] = field(default_factory=list)  # (wall s, sim s) in window
-
-
-class Listener:
-    """The shared ground-station port: raw datagrams, headers parsed with struct."""
-
-    def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 64 << 20)
-        self.sock.bind(("127.0.0.1", 0))
-        self.port = self.sock.getsockname()[1]
-        self.seen: dict[int, VehicleSeen] = {}
-        self.window = False
-        self.datagrams = 0
-
-    def pump(self, seconds: float) -> None:
-        """Read everything that arrives for ``seconds`` (wall)."""
-        end = time.monotonic() + seconds
-        sock, seen = self.sock, self.seen
-        while True:
-            left = end - time.monotonic()
-            if left <= 0:
-                return
-            sock.settimeout(left)
-            try:
-                data, addr = sock.recvfrom(2048)
-            except TimeoutError:
-                return
-            sock.setblocking(False)
-            while True:  # drain without a syscall per timeout
-                self._one(data, addr, seen)
-                try:
-                    data, addr = sock.recvfrom(2048)
-                except BlockingIOError:
-                    break
-
-    def _one(self, data: bytes, addr: tuple[str, int], seen: dict[int, VehicleSeen]) -> None:
-        self.datagrams += 1
-        if len(data) < 12 or data[0] != 0xFD:
-            return
-        sysid = data[5]
-        v = seen.get(sysid)
-        if v is None:
-            v = seen[sysid] = VehicleSeen()
-        msgid = data[7] | data[8] << 8 | data[9] << 16
-        window = self.window
-        if window:
-            v.packets += 1
-        if msgid == HEARTBEAT_ID:
-            now = time.monotonic()
-            if v.first_hb_s is None:
-                v.first_hb_s = now
-            payload = data[10:10 + data[1]].ljust(9, b"\0")
-            v.status = payload[7]
-            v.addr = addr
-            if window:
-                v.heartbeats += 1
-        elif msgid == SYSTEM_TIME_ID and window:
-            payload = data[10:10 + data[1]].ljust(12, b"\0")
-            v.sim.append((time.monotonic(), _U32.unpack_from(payload, 8)[0] / 1000.0))
-
-    def send(self, addr: tuple[str, int], packet: bytes) -> None:
-        self.sock.sendto(packet, addr)
-
-    def close(self) -> None:
-        self.sock.close()
-
-
-def sdk_sinks(count: int) -> tuple[int, list[socket.socket]]:
-    """``count`` consecutive loopback UDP ports bound here (the vehicles' SDK ports)."""
-    for base in range(41000, 60000, 257):
-        socks: list[socket.socket] = []
-        try:
-            for i in range(count):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("127.0.0.1", base + i))
-        except OSError:
-            for s in socks:
-                s.close()
-            continue
-        return base, socks
-    raise RuntimeError("no free block of ports for the SDK endpoints")
 
 
 @dataclass
@@ -201,9 +106,6 @@ class Result:
             f"  {self.datagrams_s:.0f} datagrams/s on the shared port; process CPU "
             f"{self.cores:.2f} cores; RSS {self.rss_mb:.1f} MB",
         ]
-
-
-PROFILE_ENV = "BENCH_FLEET_PROFILE"
 
 
 def launch(count: int, speedup: float, gcs_port: int, sdk_base: int,
@@ -332,66 +234,6 @@ def run(count: int, speedup: float, seconds: float, fly: bool, settle_s: float =
 
 
 # ---- the profile ----------------------------------------------------------------------
-
-BUCKETS = (  # (bucket, substrings of a function's file or name), first match wins
-    ("socket", ("sendto", "recvfrom", "select", "selectors.py", "method 'poll'", "epoll")),
-    ("physics (closed loop, flight core)", ("autopilot/flight/closed_loop.py",
-                                            "autopilot/flight/stepping.py",
-                                            "autopilot/flight/flight.py", "/sim/",
-                                            "autopilot/control/", "numba", "run_entry")),
-    ("vehicle logic (modes, navigator, references)", ("autopilot/vehicle/",
-                                                      "autopilot/flight/")),
-    ("telemetry (build, streams, protocol, packing)", ("autopilot/mavlink/", "pymavlink",
-                                                       "autopilot/link/framing.py",
-                                                       "autopilot/mission/geo.py",
-                                                       "_struct", "fastcrc", "hashlib")),
-    ("transport (send path, peers)", ("autopilot/link/",)),
-    ("loop (fleet pacing, realtime)", ("autopilot/cli/",)),
-)
-
-
-def profile_split(path: str) -> list[tuple[str, float]]:
-    """Own time (tottime) of the profile, summed per bucket; the rest is 'other'."""
-    stats = pstats.Stats(path)
-    totals: dict[str, float] = {}
-    for (filename, _line, name), (_cc, _nc, tottime, _ct, _callers) in stats.stats.items():
-        key = f"{filename}:{name}"
-        bucket = next((b for b, needles in BUCKETS if any(n in key for n in needles)),
-                      "other (numpy, builtins, ...)")
-        totals[bucket] = totals.get(bucket, 0.0) + tottime
-    return sorted(totals.items(), key=lambda kv: -kv[1])
-
-
-def print_profile(path: str, top: int = 25) -> None:
-    split = profile_split(path)
-    total = sum(v for _, v in split)
-    print(f"profile of the fleet process over the window ({total:.2f} s of profiled own time):")
-    for bucket, value in split:
-        print(f"  {bucket:48s} {value:7.2f} s  {value / total * 100:5.1f} %")
-    stats = pstats.Stats(path)
-    stats.sort_stats("tottime").print_stats(top)
-
-
-def as_vehicle(argv: list[str]) -> int:
-    """Run `autopilot` here with cProfile switched on by SIGUSR1 and off (and written to
-    $BENCH_FLEET_PROFILE) by SIGUSR2: only the window is profiled."""
-    sys.path.insert(0, str(ROOT))
-    from autopilot.cli import main
-
-    out = os.environ[PROFILE_ENV]
-    prof = cProfile.Profile()
-
-    def on(signum, frame) -> None:
-        prof.enable()
-
-    def off(signum, frame) -> None:
-        prof.disable()
-        prof.dump_stats(out)
-
-    signal.signal(signal.SIGUSR1, on)
-    signal.signal(signal.SIGUSR2, off)
-    return main(argv)
-
 
 # ---- searches -------------------------------------------------------------------------
 
