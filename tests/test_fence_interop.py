@@ -17,14 +17,14 @@ from autopilot.mission.geo import global_to_local
 from autopilot.mission.interchange import write_plan
 from autopilot.mission.model import Land, Mission, Takeoff, Waypoint
 from tests.gcs_vehicle import free_udp_port
-from tests.test_interop import HOME, _mavsdk_or_skip, arm_when_ready, start_autopilot, stop
+from tests.test_interop import HOME, arm_when_ready, mavsdk_or_skip, start_autopilot, stop
 
 pytestmark = pytest.mark.interop
 
 
 async def test_mavsdk_imports_a_plan_uploads_mission_fence_rally_and_flies_it(tmp_path):
     """MAVSDK's own .plan importer, then mission_raw's three uploads; the fence is on."""
-    _mavsdk_or_skip()
+    mavsdk_or_skip()
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync

@@ -47,7 +47,8 @@ def stop(proc: subprocess.Popen) -> int:
     return proc.returncode
 
 
-def _mavsdk_or_skip():
+def mavsdk_or_skip():
+    """Skip the calling test unless MAVSDK-Python 4.x is installed."""
     if importlib.util.find_spec("mavsdk") is None:
         pytest.skip("MAVSDK-Python is not installed (pip install -e '.[interop]')")
     try:
@@ -73,7 +74,7 @@ async def arm_when_ready(action, timeout_s: float = 120.0) -> None:
 
 
 async def test_mavsdk_uploads_arms_flies_and_finishes_a_mission():
-    _mavsdk_or_skip()
+    mavsdk_or_skip()
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
