@@ -47,6 +47,8 @@ nav:
   - Getting started: getting-started.md
   - The vehicle:
       - vehicle/index.md
+      - "Running it: endpoints, parameters, first start": running.md
+      - "The link: peers, signing, clocks": link.md
       - Modes and arming: vehicle/modes.md
       - Messages: vehicle/messages.md
       - Commands and mission items: vehicle/commands.md
