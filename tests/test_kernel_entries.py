@@ -176,6 +176,6 @@ def test_warmup_covers_every_entry_and_leaves_it_compiled():
     assert len(order) == len(set(order)) == 2 * len(registry.names()) * 2
     assert warmup.compile_entry("paper", "ibsm", "batch") > 0.0
     ctrl = registry.spec("ibsm").ctrl_type
-    assert closed_loop._entries(PLANT_PAPER, ctrl)[1].signatures
+    assert closed_loop.kernel_entries(PLANT_PAPER, ctrl)[1].signatures
     with pytest.raises(ValueError, match="unknown entry kind"):
         warmup.compile_entry("paper", "pid", "swarm")

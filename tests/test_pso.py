@@ -319,15 +319,15 @@ def test_bounds_arrays_are_read_only_copies() -> None:
 
 
 def test_boundary_handling_reflects_or_clamps_never_wraps() -> None:
-    from autopilot.tuning.pso import _apply_boundary
+    from autopilot.tuning.pso import apply_boundary
 
     lo, hi = np.array([0.0, 0.0, 0.0]), np.array([1.0, 1.0, 1.0])
     u = np.array([[1.3, -0.2, 0.5]])
     v = np.array([[0.5, -0.4, 0.1]])
-    ur, vr = _apply_boundary(u, v, lo, hi, "reflect")
+    ur, vr = apply_boundary(u, v, lo, hi, "reflect")
     np.testing.assert_allclose(ur, [[0.7, 0.2, 0.5]])
     np.testing.assert_allclose(vr, [[-0.5, 0.4, 0.1]])
-    uc, vc = _apply_boundary(u, v, lo, hi, "clamp")
+    uc, vc = apply_boundary(u, v, lo, hi, "clamp")
     np.testing.assert_allclose(uc, [[1.0, 0.0, 0.5]])
     np.testing.assert_allclose(vc, [[-0.5, 0.4, 0.1]])
 

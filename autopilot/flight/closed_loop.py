@@ -341,7 +341,7 @@ _ENTRIES = {(p, c): _make_entries(p, c)
             for p in (PLANT_PAPER, PLANT_FULL) for c in range(len(registry.CONTROLLERS))}
 
 
-def _entries(plant: int, ctrl: int) -> tuple[Callable[..., Any], ...]:
+def kernel_entries(plant: int, ctrl: int) -> tuple[Callable[..., Any], ...]:
     try:
         return _ENTRIES[int(plant), int(ctrl)]
     except KeyError:
@@ -358,7 +358,7 @@ def run_closed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
     ``plant`` a plant kind (sim.layout), ``ctrl`` a ``CTRL_TYPE``; the other arguments
     as ``_run_closed_loop_body``.
     """
-    _entries(plant, ctrl)[0](x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub, log,
+    kernel_entries(plant, ctrl)[0](x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub, log,
                              stop_rule, stop_arg, status)
 
 
@@ -370,7 +370,7 @@ def itae_run(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.ndarra
     kernel with one row, so a particle's cost is the same alone or in a swarm."""
     flown = np.zeros(1, dtype=np.int64)
     per = np.zeros((1, 6))
-    cost = _entries(plant, ctrl)[1](x0, pp, np.ascontiguousarray(g, float).reshape(1, -1),
+    cost = kernel_entries(plant, ctrl)[1](x0, pp, np.ascontiguousarray(g, float).reshape(1, -1),
                                     cs, ref, wind, dt_ctrl, n_sub, weights, penalty,
                                     np.array([ceiling], float), flown, per)
     per_channel[:] = per[0]
@@ -388,5 +388,5 @@ def batch_itae(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, gains: np.
     the control periods each row flew.
     """
     per = np.zeros((gains.shape[0], 6))
-    return _entries(plant, ctrl)[1](x0, pp, gains, cs, ref, wind, dt_ctrl, n_sub, weights,
+    return kernel_entries(plant, ctrl)[1](x0, pp, gains, cs, ref, wind, dt_ctrl, n_sub, weights,
                                     penalty, ceilings, flown, per)

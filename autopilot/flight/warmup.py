@@ -68,7 +68,7 @@ def compile_entry(plant: str, controller: str, kind: str) -> float:
 
 
 def _dispatcher(plant: str, controller: str, kind: str) -> Any:
-    return closed_loop._entries(PLANT_NAMES[plant], registry.spec(controller).ctrl_type)[
+    return closed_loop.kernel_entries(PLANT_NAMES[plant], registry.spec(controller).ctrl_type)[
         KINDS.index(kind)]
 
 

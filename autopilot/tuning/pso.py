@@ -200,7 +200,7 @@ def _seed_positions(initial: np.ndarray, bounds: Bounds, swarm_size: int) -> np.
     return seeds
 
 
-def _apply_boundary(
+def apply_boundary(
     u: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray, mode: BoundaryMode
 ) -> tuple[np.ndarray, np.ndarray]:
     """Bring positions back into [lo, hi] and reverse the offending velocity components.
@@ -299,7 +299,7 @@ def minimise(
         r2 = rng.random((n, dim))
         v = w * v + settings.c1 * r1 * (pbest_u - u) + settings.c2 * r2 * (gbest_u - u)
         v = np.clip(v, -v_max, v_max)
-        u, v = _apply_boundary(u + v, v, lo, hi, settings.boundary)
+        u, v = apply_boundary(u + v, v, lo, hi, settings.boundary)
 
     return PsoResult(
         best_position=bounds.from_search(gbest_u),
