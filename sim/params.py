@@ -141,7 +141,7 @@ def pack_plant_params(p: SimParams) -> np.ndarray:
     return out
 
 
-def _build(cls: type, data: Any, where: str) -> Any:
+def dataclass_from_mapping(cls: type, data: Any, where: str) -> Any:
     """Construct dataclass ``cls`` from a mapping, rejecting unknown or non-numeric keys."""
     if data is None:
         return cls()
@@ -175,7 +175,7 @@ def sim_params_from_dict(data: dict[str, Any], where: str = "params") -> SimPara
     kwargs: dict[str, Any] = {}
     for key, value in (data or {}).items():
         if key in sections:
-            kwargs[key] = _build(sections[key], value, f"{where}: {key}")
+            kwargs[key] = dataclass_from_mapping(sections[key], value, f"{where}: {key}")
         elif key in ("plant_dt_s", "control_dt_s"):
             kwargs[key] = float(value)
             if not kwargs[key] > 0:

@@ -8,7 +8,12 @@ import json
 import sys
 import time
 
-from autopilot.cli.options import OptionError, add_sim_options, flight_from_args
+from autopilot.cli.options import (
+    OptionError,
+    add_sensors_option,
+    add_sim_options,
+    flight_from_args,
+)
 from autopilot.control import registry
 from autopilot.files import atomic_open
 from autopilot.flight.closed_loop import LOG_EULER, LOG_POS, LOG_ROTORS, LOG_TILT, LOG_U
@@ -23,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 description="Fly a mission offline, faster than real time.")
     p.add_argument("mission", help="mission file (.yaml, .plan or QGC WPL 110)")
     add_sim_options(p)
+    add_sensors_option(p, "ideal")
     p.add_argument("--max-time-s", type=float, default=None,
                    help="simulated time limit (default: generous, from the mission)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -97,7 +103,8 @@ def _print_table(out: dict) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{out['mission']} ({out['controller']}, {out['plant']} plant)")
+    table = Table(title=f"{out['mission']} ({out['controller']}, {out['plant']} plant, "
+                        f"{out['sensors']} sensors)")
     table.add_column("metric")
     table.add_column("value", justify="right")
     table.add_row("completed", "yes" if out["completed"] else f"no ({out['stop_reason']})")
@@ -105,6 +112,8 @@ def _print_table(out: dict) -> None:
     table.add_row("flight time (s)", f"{out['duration_s']:.1f}")
     table.add_row("rms error (m)", f"{out['rms_error_m']:.4f}")
     table.add_row("max error (m)", f"{out['max_error_m']:.4f}")
+    if out["estimate_rms_error_m"] is not None:
+        table.add_row("estimate rms error (m)", f"{out['estimate_rms_error_m']:.4f}")
     table.add_row("ITAE (eq. 40)", f"{out['itae']:.2f}")
     table.add_row("final position NED (m)",
                   ", ".join(f"{v:.2f}" for v in out["final_pos_ned"]))

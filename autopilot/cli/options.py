@@ -13,6 +13,8 @@ from autopilot.control.gains import Gains, GainsFileError, load_gains_file
 from autopilot.flight.conditions import with_conditions
 from autopilot.flight.flight import Flight
 from sim.params import SimParams, load_sim_params
+from sim.sensor_file import load_sensor_params
+from sim.sensor_params import SensorParams
 
 
 class OptionError(ValueError):
@@ -32,6 +34,34 @@ def add_sim_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wind-dir-deg", type=float, default=0.0,
                         help="direction the wind blows from, deg (0 = north)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (gusts)")
+
+
+SENSING_CHOICES = ("ideal", "realistic")
+
+
+def add_sensors_option(parser: argparse.ArgumentParser, default: str) -> None:
+    """--sensors ideal|realistic|FILE with the command's own default."""
+    parser.add_argument("--sensors", default=default, metavar="ideal|realistic|FILE",
+                        help="what the controllers fly on: ideal (the true state), "
+                             "realistic (IMU, GPS, barometer and compass models and the "
+                             "EKF, the defaults of docs/sensing.md) or a sensors file "
+                             f"(YAML, those keys); default {default}")
+
+
+def sensors_from_args(args: argparse.Namespace) -> SensorParams | None:
+    """None for --sensors ideal, else the sensors (OptionError for a bad file)."""
+    choice = getattr(args, "sensors", "ideal") or "ideal"
+    if choice == "ideal":
+        return None
+    if choice == "realistic":
+        return SensorParams()
+    try:
+        return load_sensor_params(choice)
+    except FileNotFoundError:
+        raise OptionError(f"--sensors: {choice} not found (ideal, realistic or a sensors "
+                          "file)") from None
+    except (OSError, ValueError) as exc:
+        raise OptionError(f"--sensors: {exc}") from None
 
 
 def sim_params_from_args(args: argparse.Namespace) -> SimParams:
@@ -64,10 +94,11 @@ def flight_from_args(args: argparse.Namespace, gains: Mapping[str, Gains] | None
         raise OptionError(str(exc)) from None
     if args.plant not in ("paper", "full"):
         raise OptionError(f"unknown plant '{args.plant}' (choose paper or full)")
+    sensors = sensors_from_args(args)
     if gains is not None:
         return Flight(plant=args.plant, controller=args.controller,
                       params=sim_params_from_args(args), gains=dict(gains),
-                      rng=np.random.default_rng(getattr(args, "seed", 0)))
+                      rng=np.random.default_rng(getattr(args, "seed", 0)), sensors=sensors)
     gains = {}
     if getattr(args, "gains", None):
         try:
@@ -76,4 +107,4 @@ def flight_from_args(args: argparse.Namespace, gains: Mapping[str, Gains] | None
             raise OptionError(str(exc)) from None
     return Flight(plant=args.plant, controller=args.controller,
                   params=sim_params_from_args(args), gains=gains,
-                  rng=np.random.default_rng(getattr(args, "seed", 0)))
+                  rng=np.random.default_rng(getattr(args, "seed", 0)), sensors=sensors)

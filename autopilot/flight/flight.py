@@ -210,6 +210,30 @@ class Flight:
             return body_rates_to_euler_rates(r, p, self.x[10], self.x[11], self.x[12])
         return float(self.x[9]), float(self.x[10]), float(self.x[11])
 
+    # -- what the vehicle believes: the estimate with realistic sensing, else the truth
+
+    @property
+    def est_pos_ned(self) -> np.ndarray:
+        """Position NED (m) the controllers and the navigator fly on."""
+        return self.sensing.nav[0:3].copy() if self.sensing is not None else self.pos_ned
+
+    @property
+    def est_vel_ned(self) -> np.ndarray:
+        """Velocity NED (m/s) the controllers and the navigator fly on."""
+        return self.sensing.nav[3:6].copy() if self.sensing is not None else self.vel_ned
+
+    @property
+    def est_euler_rad(self) -> tuple[float, float, float]:
+        """(roll, pitch, yaw) rad the controllers fly on."""
+        if self.sensing is None:
+            return self.euler_rad
+        return quat_to_euler(*self.sensing.nav[6:10])
+
+    @property
+    def sensing_name(self) -> str:
+        """"ideal" (the true state) or "realistic" (sensors and the filter)."""
+        return "ideal" if self.sensing is None else "realistic"
+
     @property
     def altitude_m(self) -> float:
         return float(-self.x[2])

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from autopilot.control.layout import R_YAW, REF_SIZE
+from autopilot.estimation.output_predictor import NAV_SIZE
 from autopilot.flight.closed_loop import (
     LOG_EULER,
     LOG_PITCH_CMD,
@@ -67,6 +68,16 @@ class FlightRecord:
     completed: bool = False
     reason: str = ""
     fence_breaches: list[tuple[float, str]] = field(default_factory=list)
+    sensing: str = "ideal"
+    estimate: np.ndarray = field(default_factory=lambda: np.zeros((0, NAV_SIZE)))
+    """Realistic sensing: the filter's estimate per row (position, velocity, quaternion)."""
+
+    def estimate_rms_error_m(self) -> float | None:
+        """rms 3-D distance (m) of the estimated from the true position; None if ideal."""
+        if len(self.estimate) == 0:
+            return None
+        d = self.estimate[:, 0:3] - self.log[:, LOG_POS:LOG_POS + 3]
+        return float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
 
     def errors(self) -> np.ndarray:
         """Per-channel absolute errors (n, 6): x, y, z (m), roll, pitch, yaw (rad).
@@ -108,8 +119,9 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
     if max_time_s is None:
         max_time_s = default_time_limit(mission)
     dt = flight.dt_s
-    events = nav.start(flight.t_s, flight.pos_ned, flight.euler_rad[2])
+    events = nav.start(flight.t_s, flight.est_pos_ned, flight.est_euler_rad[2])
     logs: list[np.ndarray] = []
+    estimates: list[np.ndarray] = []
     refs: list[np.ndarray] = []
     times: list[np.ndarray] = []
     reason = "time limit"
@@ -122,6 +134,7 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
         chunk = advance_chunk(nav, flight, t_end,
                               max_chunk_s=FENCE_CHUNK_S if watch is not None else MAX_CHUNK_S)
         logs.append(chunk.result.log)
+        estimates.append(chunk.result.estimate)
         refs.append(chunk.ref)
         times.append(chunk.t_s)
         if chunk.result.reason == REASON_DIVERGED:
@@ -129,7 +142,7 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
             break
         events += chunk.events
         if watch is not None and not chunk.landed:
-            n, e, d = (float(v) for v in flight.pos_ned)
+            n, e, d = (float(v) for v in flight.est_pos_ned)
             new = watch.check(n, e, -d, mission.fence, fs)
             if new and not nav.landing:
                 text = breach_message(new)
@@ -139,13 +152,17 @@ def fly_mission(mission: Mission, flight: Flight, nav_settings: NavSettings | No
                                             speed_m_s=mission.speed_m_s,
                                             acceptance_radius_m=mission.acceptance_radius_m),
                                     nav_settings)
-                    events += nav.start(flight.t_s, flight.pos_ned, flight.euler_rad[2])
+                    events += nav.start(flight.t_s, flight.est_pos_ned,
+                                        flight.est_euler_rad[2])
                     text += ": " + ("RTL" if recovery is rtl else "LAND")
                 fence_breaches.append((flight.t_s, text))
     rec = FlightRecord(t_s=np.concatenate(times) if times else np.zeros(0),
                        log=np.concatenate(logs) if logs else np.zeros((0, LOG_SIZE)),
                        ref=np.concatenate(refs) if refs else np.zeros((0, REF_SIZE)),
-                       events=events, fence_breaches=fence_breaches)
+                       events=events, fence_breaches=fence_breaches,
+                       sensing=flight.sensing_name,
+                       estimate=np.concatenate(estimates) if flight.sensing is not None
+                       else np.zeros((0, NAV_SIZE)))
     recovered = nav.mission.name == "fence recovery"
     rec.completed = (nav.done and not recovered
                      and (nav.landed_at_end or not needs_landing(mission)))

@@ -54,4 +54,5 @@ def flight_metrics(rec: FlightRecord, limits: Limits, control_dt_s: float) -> di
             "itae": m["itae"], "itae_per_channel": m.get("itae_per_channel"),
             "final_pos_ned": [float(v) for v in final],
             "items_reached": sum(1 for e in rec.events if e.kind == "reached"),
-            "saturated_s": saturated * control_dt_s}
+            "saturated_s": saturated * control_dt_s,
+            "sensors": rec.sensing, "estimate_rms_error_m": rec.estimate_rms_error_m()}

@@ -90,6 +90,6 @@ def advance_chunk(source: ReferenceSource, flight: Flight, t_limit_s: float, *,
     landed = res.reason == REASON_LANDED
     events: list[NavEvent] = []
     if res.reason != REASON_DIVERGED:  # a diverged state tells the source nothing
-        events = source.update(flight.t_s, flight.pos_ned, flight.vel_ned, landed)
+        events = source.update(flight.t_s, flight.est_pos_ned, flight.est_vel_ned, landed)
     return Chunk(t_s=t[:res.steps], ref=ref[:res.steps], result=res, events=events,
                  landed=landed)
