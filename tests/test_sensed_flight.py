@@ -19,7 +19,7 @@ from autopilot.mission.yaml_file import load_mission
 from sim.sensor_params import SensorParams
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
-PAPER_MISSIONS = ("square", "circle", "figure_eight_pid", "figure_eight_ibsm")
+PAPER_MISSIONS = ("point_to_point", "square", "figure_eight_pid", "figure_eight_ibsm")
 RMS_MAX_M = 0.25
 
 
