@@ -41,9 +41,10 @@ from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.rigid_body import body_rates_to_euler_rates, euler_to_quat, quat_to_euler
 from sim.sensor_models import SAMPLE_GYRO, sensor_step
 
-# counters (int64): periods flown since the start, GPS period in control periods, lag
-K_STEP, K_GPS_EVERY, K_LAG = 0, 1, 2
-COUNTERS_SIZE = 3
+# counters (int64): periods flown since the start, GPS period in control periods, lag,
+# the filter's period of its last fused GPS fix (-1: none yet)
+K_STEP, K_GPS_EVERY, K_LAG, K_LAST_GPS = 0, 1, 2, 3
+COUNTERS_SIZE = 4
 
 
 @kernel(inline=True)
@@ -122,8 +123,11 @@ def _run_sensed_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
             prev[4 + j] = x[3 + j]
         running = k >= lag
         if running:
+            before = fused[0]
             ekf_step(ekf_x, ekf_P, samples[(k - lag) % ring], k - lag + 1, dt_ctrl, ep,
                      earth, ratios, fused)
+            if fused[0] > before:
+                counters[K_LAST_GPS] = k - lag
         predictor_step(nav, nav_ring, k, row, ekf_x, running, dt_ctrl, PREDICTOR_TAU_S)
         counters[K_STEP] = k + 1
         if do_log:

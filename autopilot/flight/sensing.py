@@ -16,9 +16,18 @@ import numpy as np
 from autopilot.estimation.ekf import D_SIZE, X_SIZE, ekf_init
 from autopilot.estimation.ekf_params import EkfParams, matched_ekf_params, pack_ekf_params
 from autopilot.estimation.output_predictor import NAV_SIZE
-from autopilot.flight.sensed_loop import COUNTERS_SIZE, K_GPS_EVERY, K_LAG
+from autopilot.flight.sensed_loop import (
+    COUNTERS_SIZE,
+    K_GPS_EVERY,
+    K_LAG,
+    K_LAST_GPS,
+    K_STEP,
+)
 from sim.sensor_models import (
     NORMALS_PER_STEP,
+    SAMPLE_GPS_POS,
+    SAMPLE_GPS_VALID,
+    SAMPLE_GPS_VEL,
     SAMPLE_SIZE,
     earth_field_ned,
     initial_sensor_state,
@@ -90,7 +99,8 @@ class SensingState:
         self.samples[:] = 0.0
         self.prev[0:4] = q
         self.prev[4:7] = vel
-        self.counters[0] = 0
+        self.counters[K_STEP] = 0
+        self.counters[K_LAST_GPS] = 0
         self.ratios[:] = 0.0
         self.fused[:] = 0
 
@@ -110,6 +120,23 @@ class SensingState:
         """Put back the draws of the periods a chunk did not fly."""
         if used < normals.shape[0]:
             self.pending = np.vstack((normals[used:], self.pending))
+
+    def gps_age_s(self) -> float:
+        """Seconds of the filter's time since it last fused a GPS fix."""
+        k = self.counters[K_STEP] - self.counters[K_LAG]
+        return max(0.0, (k - self.counters[K_LAST_GPS]) * self.dt_s)
+
+    def latest_fix(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(position NED m, velocity NED m/s) of the newest fix the filter has received
+        (taken ``gps_lag_s`` ago), or None if none came in the last GPS period."""
+        k = int(self.counters[K_STEP]) - int(self.counters[K_LAG]) - 1
+        ring = self.samples.shape[0]
+        for j in range(k, max(-1, k - int(self.counters[K_GPS_EVERY])), -1):
+            row = self.samples[j % ring]
+            if row[SAMPLE_GPS_VALID] > 0.5:
+                return (row[SAMPLE_GPS_POS:SAMPLE_GPS_POS + 3].copy(),
+                        row[SAMPLE_GPS_VEL:SAMPLE_GPS_VEL + 3].copy())
+        return None
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The output predictor's (position NED m, velocity NED m/s, quaternion) now."""

@@ -17,6 +17,7 @@ import numpy as np
 
 from autopilot.control import registry
 from autopilot.flight.closed_loop import REASON_DIVERGED, REASON_NONFINITE_CONTROL
+from autopilot.flight.filter_health import filter_health
 from autopilot.flight.flight import Flight
 from autopilot.flight.navigator import NavEvent, Navigator
 from autopilot.flight.stepping import Chunk, ReferenceSource, advance_chunk, control_index
@@ -32,6 +33,7 @@ from autopilot.mission.areas import (
 )
 from autopilot.mission.model import Home, Mission
 from autopilot.vehicle import modes
+from autopilot.vehicle.ekf_check import EkfCheck
 from autopilot.vehicle.events import (
     SEVERITY_CRITICAL,
     SEVERITY_INFO,
@@ -78,6 +80,7 @@ class VehicleCore:
         self.fence_settings = FenceSettings()
         self.rally_settings = RallySettings()
         self.fence_monitor = FenceMonitor()
+        self._ekf = EkfCheck()
         self._say_controller()
 
     # -- readings -------------------------------------------------------------------
@@ -170,7 +173,10 @@ class VehicleCore:
             if k >= target_k:
                 return
             k_limit = target_k
-            for deadline in self._timers.deadlines(self._watch()):
+            deadlines = self._timers.deadlines(self._watch())
+            if self.flight.sensing is not None and self.flying:
+                deadlines.append(self._ekf.next_s)
+            for deadline in deadlines:
                 kd = int(math.floor(deadline / dt + 1e-6)) + 1
                 if kd > k:
                     k_limit = min(k_limit, kd)
@@ -204,14 +210,15 @@ class VehicleCore:
             self._set_down()
             self.say("Disarmed")
         if entry.hold:
-            self.source = TargetSource.hold(self.t_s, self.flight.pos_ned,
-                                            self.flight.euler_rad[2])
+            self.source = TargetSource.hold(self.t_s, self.flight.est_pos_ned,
+                                            self.flight.est_euler_rad[2])
         if entry.fly is not None:
             self._fly_nav(self._with_rally(entry.fly))
 
     def _fly_nav(self, mission: Mission, index: int = 0) -> list[NavEvent]:
         nav = Navigator(mission, self.settings.nav)
-        events = nav.start(self.t_s, self.flight.pos_ned, self.flight.euler_rad[2], index)
+        events = nav.start(self.t_s, self.flight.est_pos_ned, self.flight.est_euler_rad[2],
+                           index)
         self.source = nav
         self.run.nav = None
         return events
@@ -285,6 +292,7 @@ class VehicleCore:
 
     def _check_timers(self, t: float) -> None:
         self._check_fence(t)
+        self._check_ekf(t)
         s = self.settings
         if self._timers.gcs_lost_at(t, self._watch()):
             action = s.gcs_failsafe_action
@@ -295,19 +303,35 @@ class VehicleCore:
             self._set_down()
             self.say(f"Auto-disarmed: no takeoff within {s.disarm_delay_s:g} s")
 
+    def _check_ekf(self, t: float) -> None:
+        """The EKF failsafe (``vehicle.ekf_check``), with realistic sensing only."""
+        if self.flight.sensing is None or not self.ready:
+            return
+        s = self.settings
+        what = self._ekf.update(t, filter_health(self.flight.sensing), s.fs_ekf_thresh)
+        if what == "cleared":
+            self.say("EKF Failsafe Cleared", SEVERITY_CRITICAL)
+        if what != "bad":
+            return
+        self.say("EKF variance", SEVERITY_CRITICAL)
+        if (s.fs_ekf_action != 0 and self.armed and self.flying
+                and self.mode in modes.POSITION_MODES):
+            self.say("EKF Failsafe: changed to Land Mode", SEVERITY_CRITICAL)
+            self._enter(Mode.LAND)
+
     # -- internals: fence and rally points -------------------------------------------
 
     def _breaches_now(self) -> int:
         """Fences breached at the present position (FENCE_TYPE bits)."""
-        n, e, d = (float(v) for v in self.flight.pos_ned)
+        n, e, d = (float(v) for v in self.flight.est_pos_ned)
         return breaches(n, e, -d, self.fence, self.fence_settings)
 
     def _check_fence(self, t: float) -> None:
         """Watch the fence (each step and after each chunk): report a new breach and
         switch to FENCE_ACTION's recovery mode when armed in flight."""
-        if not np.all(np.isfinite(self.flight.pos_ned)):
+        if not np.all(np.isfinite(self.flight.est_pos_ned)):
             return
-        n, e, d = (float(v) for v in self.flight.pos_ned)
+        n, e, d = (float(v) for v in self.flight.est_pos_ned)
         breach = self.fence_monitor.check(t, n, e, -d, self.fence, self.fence_settings,
                                           self.armed and self.flying, self.mode)
         if breach is None or not breach.text:
@@ -330,5 +354,5 @@ class VehicleCore:
         return self.source.reference(np.array([self.t_s]))[0]
 
     def _hold_row(self) -> np.ndarray:
-        return TargetSource.hold(self.t_s, self.flight.pos_ned,
-                                 self.flight.euler_rad[2]).reference_at(self.t_s)
+        return TargetSource.hold(self.t_s, self.flight.est_pos_ned,
+                                 self.flight.est_euler_rad[2]).reference_at(self.t_s)

@@ -48,6 +48,9 @@ class Mode(IntEnum):
 HOLD_MODES = frozenset({Mode.STABILIZE, Mode.ALT_HOLD, Mode.GUIDED, Mode.LOITER,
                         Mode.POSHOLD, Mode.BRAKE})
 UNARMABLE_MODES = frozenset({Mode.RTL, Mode.LAND, Mode.AUTO_RTL})
+POSITION_MODES = frozenset({Mode.AUTO, Mode.GUIDED, Mode.LOITER, Mode.RTL, Mode.POSHOLD,
+                            Mode.BRAKE, Mode.AUTO_RTL})
+"""Modes that need a position estimate (the EKF failsafe acts in them, as ArduCopter's)."""
 MISSION_MODES = frozenset({Mode.AUTO, Mode.AUTO_RTL})
 """Modes that fly the loaded plan (leaving one pauses it)."""
 

@@ -36,6 +36,9 @@ class VehicleSettings:
     ``cruise_speed_m_s`` and ``acceptance_radius_m`` apply to plans that set none.
     ``rtl_loiter_s``: RTL holds this long above its destination before it descends
     (ArduCopter's RTL_LOIT_TIME, whose default is 5 s; 0 here, so RTL lands at once).
+    ``fs_ekf_thresh``, ``fs_ekf_action``: the EKF failsafe (``vehicle.ekf_check``;
+    ArduCopter's FS_EKF_THRESH, 0 off, and FS_EKF_ACTION: 0 report only, 1 and 3 land,
+    2 ALT_HOLD, which here lands too: without a position there is nothing to hold).
     """
 
     cruise_speed_m_s: float = 1.0
@@ -49,6 +52,8 @@ class VehicleSettings:
     disarm_delay_s: float = 10.0
     target_timeout_s: float = 1.0
     arming_check: int = 1
+    fs_ekf_thresh: float = 0.8
+    fs_ekf_action: int = 1
     battery: BatterySettings = field(default_factory=BatterySettings)
 
     @property
