@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 from autopilot.mission.codec import mission_to_mav_items  # noqa: E402
 from autopilot.mission.model import Home, Mission, Takeoff, Waypoint  # noqa: E402
-from gcs.launch import stop  # noqa: E402
+from gcs.cli.launch import stop  # noqa: E402
 
 LOCAL_POSITION_NED_ID = 32
 HEARTBEAT_ID = 0

@@ -36,7 +36,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from gcs.launch import stop  # noqa: E402
+from gcs.cli.launch import stop  # noqa: E402
 
 TIMEOUT_S = 300.0
 

@@ -141,7 +141,7 @@ class Terminal:
 def link_only_cpu(port: int, seconds: float) -> tuple[float, float]:
     """(CPU cores, msg/s) of a VehicleLink thread with no UI, in this process."""
     sys.path.insert(0, str(ROOT))
-    from gcs.link import VehicleLink
+    from gcs.link.vehicle_link import VehicleLink
 
     link = VehicleLink(f"udpin:127.0.0.1:{port}")
     link.start()
@@ -221,7 +221,7 @@ def start_vehicles(n: int, port: int, speedup: float) -> list[subprocess.Popen]:
 def fleet_only_cpu(port: int, n: int, seconds: float) -> tuple[float, int, float]:
     """(CPU cores, vehicles heard, msg/s of all) of a FleetLink thread with no UI."""
     sys.path.insert(0, str(ROOT))
-    from gcs.fleet import FleetLink
+    from gcs.link.fleet_link import FleetLink
 
     link = FleetLink(f"udpin:127.0.0.1:{port}")
     link.start()
@@ -272,7 +272,7 @@ def main_fleet(args: argparse.Namespace) -> int:
         print(f"{heard} vehicles at --speedup {speedup:g}: {rate:.0f} msg/s to the GCS")
         print(f"FleetLink alone (no UI): {cores:.3f} core")
         env = dict(os.environ, TERM="xterm-256color", COLUMNS=str(COLS), LINES=str(ROWS))
-        term = Terminal([sys.executable, "-m", "gcs.cli", "--connect",
+        term = Terminal([sys.executable, "-m", "gcs.cli.main", "--connect",
                          f"udpin:127.0.0.1:{port}", "--missions", str(ROOT / "missions"),
                          "--log-dir", str(tmp)], env)
         if term.wait_text("CONNECTED", 0, 30.0) is None:
@@ -344,7 +344,7 @@ def main() -> int:
         print(f"vehicle at --speedup {args.speedup:g}: {rate:.0f} msg/s to the GCS")
         print(f"VehicleLink alone (no UI): {cores:.3f} core")
         env = dict(os.environ, TERM="xterm-256color", COLUMNS=str(COLS), LINES=str(ROWS))
-        term = Terminal([sys.executable, "-m", "gcs.cli", "--connect",
+        term = Terminal([sys.executable, "-m", "gcs.cli.main", "--connect",
                          f"udpin:127.0.0.1:{port}", "--missions", str(ROOT / "missions"),
                          "--log-dir", str(tmp)], env)
         if term.wait_text("CONNECTED", 0, 15.0) is None:

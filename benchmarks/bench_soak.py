@@ -1,6 +1,6 @@
 """Soak: hours of simulated flight, missions back to back, with a ground station attached.
 
-Starts `autopilot --speedup S` (MAVLink 2 signing on by default) and a `gcs.link`
+Starts `autopilot --speedup S` (MAVLink 2 signing on by default) and a `gcs.link.vehicle_link`
 VehicleLink with the same key, then flies square, point_to_point and figure_eight_pid
 over and over through the link (upload, AUTO, arm, wait until landed and disarmed; the
 figure eight's Lissajous leg is streamed by the link in GUIDED) until --sim-hours of
@@ -36,8 +36,8 @@ sys.path.insert(0, str(ROOT))
 from autopilot.flight.fly import default_time_limit  # noqa: E402
 from autopilot.link.signing_key import load_signing_key  # noqa: E402
 from autopilot.mission.yaml_file import load_mission  # noqa: E402
-from gcs.launch import stop  # noqa: E402
-from gcs.link import VehicleLink  # noqa: E402
+from gcs.cli.launch import stop  # noqa: E402
+from gcs.link.vehicle_link import VehicleLink  # noqa: E402
 
 MISSIONS = ("square", "point_to_point", "figure_eight_pid")
 SAMPLES = 8

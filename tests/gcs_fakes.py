@@ -462,7 +462,7 @@ class FakeLink:
     def __init__(self) -> None:
         from types import SimpleNamespace
 
-        from gcs.vehicle_state import Snapshot
+        from gcs.protocol.vehicle_state import Snapshot
 
         self.calls: list[tuple] = []
         self.listeners: list = []
@@ -475,7 +475,7 @@ class FakeLink:
         return lambda: self.listeners.remove(listener)
 
     def emit(self, event) -> None:
-        from gcs.events import SnapshotEvent
+        from gcs.link.events import SnapshotEvent
 
         if isinstance(event, SnapshotEvent):
             self._snapshot = event.snapshot

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs.launch import stop as stop_process
+from gcs.cli.launch import stop as stop_process
 
 ROOT = Path(__file__).resolve().parent.parent
 

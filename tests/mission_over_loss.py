@@ -29,7 +29,7 @@ from autopilot.mavlink.streams import DEFAULT_STREAM_HZ, message_id
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Land, Mission, Takeoff, Waypoint
 from autopilot.mission.wire import MAX_RETRIES, RETRY_INTERVAL_S
-from gcs.mission_transfer import MissionDownload, MissionUpload
+from gcs.protocol.mission_client import MissionDownload, MissionUpload
 from tests.gcs_vehicle import Autopilot
 from tests.lossy_relay import (
     TO_CLIENT,

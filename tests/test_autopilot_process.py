@@ -25,7 +25,7 @@ from autopilot.mission.codec import mission_to_mav_items  # noqa: E402
 from autopilot.mission.mav_item import MavItem  # noqa: E402
 from autopilot.mission.model import Home  # noqa: E402
 from autopilot.mission.yaml_file import load_mission  # noqa: E402
-from gcs.launch import stop as stop_process  # noqa: E402
+from gcs.cli.launch import stop as stop_process  # noqa: E402
 from tests.gcs_vehicle import free_udp_port  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

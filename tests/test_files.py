@@ -114,7 +114,7 @@ def test_bad_mode_is_refused(tmp_path):
 def test_tlog_appends_and_never_truncates(tmp_path):
     from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-    from gcs.tlog import TlogWriter, read_tlog
+    from gcs.files.tlog import TlogWriter, read_tlog
 
     mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
     path = tmp_path / "flight.tlog"

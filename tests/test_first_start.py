@@ -300,8 +300,8 @@ class BootingVehicle(FakeVehicle):
 
 
 async def test_gcs_vehicle_panel_says_initialising_while_the_vehicle_boots():
-    from gcs.app import GcsApp
-    from gcs.link import VehicleLink
+    from gcs.link.vehicle_link import VehicleLink
+    from gcs.ui.app import GcsApp
     from tests.test_gcs_app import MISSIONS, SIZE, text_of, wait_until
 
     vehicle = BootingVehicle()

@@ -15,7 +15,7 @@ pytestmark = [needs_autopilot, pytest.mark.timeout(240)]
 
 
 def gcs(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "gcs.cli.main", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=timeout_s)
 
 

@@ -27,7 +27,7 @@ from pymavlink import mavutil  # noqa: E402
 from autopilot.mission.codec import mission_to_mav_items  # noqa: E402
 from autopilot.mission.geo import global_to_local, local_to_global  # noqa: E402
 from autopilot.mission.model import Home, Land, Mission, Takeoff, Waypoint  # noqa: E402
-from gcs.launch import stop as stop_process  # noqa: E402
+from gcs.cli.launch import stop as stop_process  # noqa: E402
 from tests.gcs_vehicle import free_port_range, free_udp_port  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -18,16 +18,16 @@ from textual.widgets._footer import FooterKey
 
 from autopilot.mission.interchange import load_any_mission
 from autopilot.vehicle.settings import VehicleSettings
-from gcs.app import GcsApp
-from gcs.events import LogEvent, ParamEvent, PlanEvent, SnapshotEvent, TransferEvent
-from gcs.link import VehicleLink
-from gcs.mission_plan import build_plan
-from gcs.params import ParamEntry
-from gcs.screens.confirm import ConfirmScreen
-from gcs.screens.params import ParamsScreen
-from gcs.vehicle_state import Snapshot
-from gcs.widgets.braille import BrailleCanvas, Viewport
-from gcs.widgets.mission_panel import item_states
+from gcs.files.mission_plan import build_plan
+from gcs.link.events import LogEvent, ParamEvent, PlanEvent, SnapshotEvent, TransferEvent
+from gcs.link.vehicle_link import VehicleLink
+from gcs.protocol.param_client import ParamEntry
+from gcs.protocol.vehicle_state import Snapshot
+from gcs.ui.app import GcsApp
+from gcs.ui.screens.confirm import ConfirmScreen
+from gcs.ui.screens.params import ParamsScreen
+from gcs.ui.widgets.braille import BrailleCanvas, Viewport
+from gcs.ui.widgets.mission_panel import item_states
 from tests.gcs_fakes import FakeLink, FakeVehicle, LiveTransport
 from tests.gcs_vehicle import Autopilot, autopilot_available, free_udp_port, needs_autopilot
 

@@ -13,14 +13,14 @@ import pytest
 
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Land, Takeoff, Waypoint
-from gcs.cli import main
+from gcs.cli.main import main
 from tests.gcs_vehicle import ROOT, Autopilot, autopilot_available, free_udp_port
 
 MISSIONS = ROOT / "missions"
 
 
 def gcs(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "gcs.cli.main", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -137,7 +137,7 @@ def test_upload_then_download_round_trip(port, tmp_path):
 @pytest.mark.skipif(not autopilot_available(), reason="the autopilot vehicle is not built yet")
 def test_launcher_stops_the_vehicle_when_the_gcs_exits(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "gcs.launch", "--port", str(free_udp_port()), "--missions",
+        [sys.executable, "-m", "gcs.cli.launch", "--port", str(free_udp_port()), "--missions",
          str(tmp_path / "none"), "--log-dir", str(tmp_path)],
         cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stderr
@@ -147,7 +147,7 @@ def test_launcher_stops_the_vehicle_when_the_gcs_exits(tmp_path):
 
 
 def test_launcher_port_choice():
-    from gcs.launch import pick_port
+    from gcs.cli.launch import pick_port
 
     assert pick_port(15000) == 15000
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:

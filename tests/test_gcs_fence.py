@@ -36,15 +36,15 @@ from autopilot.mission.model import (
     Takeoff,
     Waypoint,
 )
-from gcs import headless
-from gcs.app import GcsApp
-from gcs.cli import main
-from gcs.events import LogEvent, PlanEvent, TransferEvent
-from gcs.link import VehicleLink
-from gcs.mission_plan import build_plan, fence_summary, item_summary, planned_path
-from gcs.mission_transfer import MissionDownload, MissionUpload
-from gcs.widgets.mission_panel import fence_line
-from gcs.widgets.track_plot import FENCE_IN, FENCE_OUT, RALLY, fence_outlines
+from gcs.cli import headless
+from gcs.cli.main import main
+from gcs.files.mission_plan import build_plan, fence_summary, item_summary, planned_path
+from gcs.link.events import LogEvent, PlanEvent, TransferEvent
+from gcs.link.vehicle_link import VehicleLink
+from gcs.protocol.mission_client import MissionDownload, MissionUpload
+from gcs.ui.app import GcsApp
+from gcs.ui.widgets.mission_panel import fence_line
+from gcs.ui.widgets.track_plot import FENCE_IN, FENCE_OUT, RALLY, fence_outlines
 from tests.gcs_fakes import FENCE_AND_RALLY, FakeLink, FakeTransport, FakeVehicle, LiveTransport
 from tests.test_gcs_app import press, text_of, wait_until
 

@@ -11,11 +11,11 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from textual.widgets import Label
 
 from autopilot.mission.interchange import load_any_mission
-from gcs.app import GcsApp
-from gcs.cli import main
-from gcs.events import FleetEvent, LogEvent, SnapshotEvent
-from gcs.fleet import FleetLink
-from gcs.flight_log import load_tlog_track
+from gcs.cli.main import main
+from gcs.files.flight_log import load_tlog_track
+from gcs.link.events import FleetEvent, LogEvent, SnapshotEvent
+from gcs.link.fleet_link import FleetLink
+from gcs.ui.app import GcsApp
 from tests.gcs_fakes import FakeTransport, FakeVehicle, FleetTransport
 from tests.test_gcs_app import MISSIONS, SIZE, press, text_of, wait_until
 
@@ -250,11 +250,11 @@ def fake_port(monkeypatch):
         link.start()
         return link
 
-    import gcs.headless
-    import gcs.headless_fleet
+    import gcs.cli.headless
+    import gcs.cli.headless_fleet
 
-    monkeypatch.setattr(gcs.headless, "_open", open_fake)
-    monkeypatch.setattr(gcs.headless_fleet, "_open", open_fake)
+    monkeypatch.setattr(gcs.cli.headless, "open_fleet_link", open_fake)
+    monkeypatch.setattr(gcs.cli.headless_fleet, "open_fleet_link", open_fake)
     return vehicles
 
 
@@ -330,8 +330,8 @@ def test_fleet_errors_before_anything_is_sent(fake_port, tmp_path, capsys):
 def test_plot_places_other_vehicles_by_their_homes():
     from autopilot.mission.geo import local_to_global
     from autopilot.mission.model import Home
-    from gcs.vehicle_state import Snapshot
-    from gcs.widgets.track_plot import TrackPlot
+    from gcs.protocol.vehicle_state import Snapshot
+    from gcs.ui.widgets.track_plot import TrackPlot
 
     home = (47.397742, 8.545594, 488.0)
     lat, lon = local_to_global(0.0, 10.0, Home(*home))  # 10 m east of vehicle 1's home

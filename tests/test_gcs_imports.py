@@ -33,7 +33,7 @@ def forbidden(loaded: list[str]) -> list[str]:
     return [m for m in loaded if any(m == f or m.startswith(f + ".") for f in FORBIDDEN)]
 
 
-@pytest.mark.parametrize("module", ["gcs.app", "gcs.cli", "gcs.headless"])
+@pytest.mark.parametrize("module", ["gcs.ui.app", "gcs.cli.main", "gcs.cli.headless"])
 def test_gcs_loads_no_vehicle_flight_control_or_kernel_module(module):
     loaded = loaded_after_import(module)
     assert module in loaded  # the probe really imported it

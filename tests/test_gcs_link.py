@@ -11,13 +11,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Lissajous, Mission, Takeoff, Waypoint
-from gcs.events import LogEvent, ParamEvent, PlanEvent, SnapshotEvent, TransferEvent
-from gcs.flight_log import flight_metrics, track_from_messages
-from gcs.guided import ClockEstimate
-from gcs.link import VehicleLink
-from gcs.mission_plan import build_plan, planned_path
-from gcs.tlog import read_tlog
-from gcs.vehicle_state import mode_name, mode_number
+from gcs.files.flight_log import flight_metrics, track_from_messages
+from gcs.files.mission_plan import build_plan, planned_path
+from gcs.files.tlog import read_tlog
+from gcs.link.events import LogEvent, ParamEvent, PlanEvent, SnapshotEvent, TransferEvent
+from gcs.link.vehicle_link import VehicleLink
+from gcs.protocol.guided_leg import ClockEstimate
+from gcs.protocol.vehicle_state import mode_name, mode_number
 from tests.gcs_fakes import MODES, FakeTransport, FakeVehicle
 
 R = mavlink2
@@ -128,7 +128,7 @@ def test_command_accepted_refused_and_unanswered(rig):
     assert takeoff.param7 == 4.0
     rig.vehicle.silent.add(R.MAV_CMD_NAV_RETURN_TO_LAUNCH)
     h = rig.link.rtl()
-    rig.run(4.5)  # 10 attempts 0.5 s apart (gcs.commands' retry policy)
+    rig.run(4.5)  # 10 attempts 0.5 s apart (the retry policy of gcs.protocol.command_client)
     assert not h.done
     rig.run(1.0)
     assert h.done and "no answer" in h.message and "(10 tries)" in h.message
@@ -404,7 +404,7 @@ def _vehicle_msg(name: str, *args):
 
 
 def test_statustext_chunks_are_joined():
-    from gcs.statustext import StatusTextAssembler
+    from gcs.protocol.statustext import StatusTextAssembler
 
     a = StatusTextAssembler()
     text = "Target ignored: targets are only followed in GUIDED mode, not AUTO"
@@ -418,7 +418,7 @@ def test_statustext_chunks_are_joined():
 
 
 def test_command_in_progress_waits_without_resending():
-    from gcs.commands import Commands
+    from gcs.protocol.command_client import Commands
 
     c = Commands(timeout_s=1.0, progress_timeout_s=5.0)
     h, (msg,) = c.send("takeoff", 22, (0, 0, 0, 0, 0, 0, 3.0), (1, 1), 0.0)
@@ -436,7 +436,7 @@ def test_command_in_progress_waits_without_resending():
 
 
 def test_param_value_parsing():
-    from gcs.params import ParamEntry, parse_value
+    from gcs.protocol.param_client import ParamEntry, parse_value
 
     real = ParamEntry("PID_X_KP", 4.0, R.MAV_PARAM_TYPE_REAL32, 1)
     ints = ParamEntry("CTRL_TYPE", 0.0, R.MAV_PARAM_TYPE_INT8, 0)
@@ -528,7 +528,7 @@ def test_listener_exceptions_are_logged_once_with_traceback_and_counted(rig, cap
 
 
 def test_controller_announcement_and_choice_parsing():
-    from gcs.controller import announced_controller, parse_choice
+    from gcs.protocol.controller_select import announced_controller, parse_choice
 
     assert announced_controller("Controller: SE3") == "SE3"
     assert announced_controller("Controller:  IBSM ") == "IBSM"
@@ -540,8 +540,8 @@ def test_controller_announcement_and_choice_parsing():
 
 
 def test_controller_select_when_the_echo_comes_before_the_announcement():
-    from gcs.controller import ControllerSelect
-    from gcs.params import ParamSetHandle
+    from gcs.protocol.controller_select import ControllerSelect
+    from gcs.protocol.param_client import ParamSetHandle
 
     sent: list[tuple[int, object]] = []
 

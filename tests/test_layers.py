@@ -43,7 +43,7 @@ def test_a_reversed_import_breaks_the_layers_contract(tmp_path):
 
 def test_the_ground_station_reaching_into_the_vehicle_breaks_its_contract(tmp_path):
     _copy_tree(tmp_path)
-    mod = tmp_path / "gcs" / "statustext.py"
+    mod = tmp_path / "gcs" / "protocol" / "statustext.py"
     mod.write_text(mod.read_text() + "\nimport autopilot.vehicle.vehicle  # noqa\n")
     res = _lint(tmp_path)
     assert res.returncode != 0

@@ -84,7 +84,7 @@ def test_the_navigator_flies_the_same_curve():
 
 
 def test_the_ground_station_and_the_codec_use_the_same_curve():
-    from gcs.mission_plan import build_plan
+    from gcs.files.mission_plan import build_plan
 
     plan = build_plan(Mission("m", (Takeoff(4.0), ITEM)))
     (leg,) = plan.legs

@@ -10,7 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mavlink.mission_server import MissionServer, item_to_message
 from autopilot.mission.mav_item import MavItem
-from gcs.mission_transfer import MissionDownload, MissionUpload
+from gcs.protocol.mission_client import MissionDownload, MissionUpload
 
 R = mavlink2
 

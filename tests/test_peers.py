@@ -29,7 +29,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.cli.realtime import DEFAULT_MAX_CATCHUP_S
 from autopilot.link.peers import PeerPolicy, PeerTable
 from autopilot.link.transport import UdpLinks
-from gcs.launch import stop as stop_process
+from gcs.cli.launch import stop as stop_process
 
 ROOT = Path(__file__).resolve().parent.parent
 KEY = bytes(range(32))

@@ -4,8 +4,8 @@ Three kinds of rig:
 - the vehicle's and the GCS's mission protocol handlers over a ``FakeTimeLink`` on fake
   time (tests/mission_over_loss.py), fully reproducible from a seed;
 - ``tests.gcs_vehicle.Autopilot`` behind a ``tests.lossy_relay.LossyRelay``, driven by the
-  ground station's own code (``gcs.mission_transfer`` state machines over
-  ``UdpLinks``, or a whole ``gcs.link.VehicleLink``);
+  ground station's own code (``gcs.protocol.mission_client`` state machines over
+  ``UdpLinks``, or a whole ``gcs.link.vehicle_link.VehicleLink``);
 - ``tests.piloted.Piloted`` (a pymavlink connection) for byte-level hostile input and
   failsafes.
 Fuzzing is in test_fuzz, signing in test_signing_process.  Unit-level robustness
@@ -31,8 +31,8 @@ from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.mission.wire import MAX_RETRIES, RETRY_INTERVAL_S, decode_item
 from autopilot.mission.yaml_file import dump_mission, load_mission
-from gcs.events import SnapshotEvent
-from gcs.link import VehicleLink
+from gcs.link.events import SnapshotEvent
+from gcs.link.vehicle_link import VehicleLink
 from tests.gcs_vehicle import Autopilot
 from tests.lossy_relay import Impairment, LossyRelay
 from tests.mission_over_loss import Lane, lawnmower, run_lanes, upload_and_download

@@ -62,7 +62,7 @@ def test_key_file_private_to_its_owner_is_accepted(tmp_path, mode):
     assert load_signing_key(p) == hashlib.sha256(b"correct horse battery staple").digest()
 
 
-@pytest.mark.parametrize("command", [["autopilot.cli"], ["gcs.cli", "download"]])
+@pytest.mark.parametrize("command", [["autopilot.cli"], ["gcs.cli.main", "download"]])
 def test_vehicle_and_gcs_refuse_an_open_key_file_in_one_line(tmp_path, command):
     p = tmp_path / "x.key"
     p.write_text("correct horse battery staple\n")

@@ -57,7 +57,7 @@ def test_replayed_and_forged_signed_commands_are_dropped(tmp_path):
 
 
 def gcs_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "gcs.cli.main", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)
 
 
@@ -95,7 +95,7 @@ def test_gcs_signing_key_file_errors_are_one_line(tmp_path):
     one_line_error(gcs_cli("download", "--signing-key-file", str(short)), "63 digits")
     one_line_error(gcs_cli("--signing-key-file", str(missing), "--missions",
                            str(ROOT / "missions")), "no such signing key file")
-    proc = subprocess.run([sys.executable, "-m", "gcs.launch", "--signing-key-file",
+    proc = subprocess.run([sys.executable, "-m", "gcs.cli.launch", "--signing-key-file",
                            str(missing), "--log-dir", str(tmp_path)], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)
     one_line_error(proc, "tricopter-sim: --signing-key-file")
@@ -131,7 +131,7 @@ def test_launcher_gives_the_key_to_the_vehicle(tmp_path):
     key_file = tmp_path / "key.txt"
     write_key(key_file, PASSPHRASE)
     proc = subprocess.run(
-        [sys.executable, "-m", "gcs.launch", "--port", str(free_udp_port()), "--missions",
+        [sys.executable, "-m", "gcs.cli.launch", "--port", str(free_udp_port()), "--missions",
          str(tmp_path / "none"), "--log-dir", str(tmp_path), "--signing-key-file",
          str(key_file)], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "no such folder" in proc.stderr  # the GCS ran, and quit

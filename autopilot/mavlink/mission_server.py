@@ -14,7 +14,7 @@ MISSION_SET_CURRENT / MISSION_CURRENT belong to the vehicle's plan and are ignor
 (``mission_bridge`` decodes a committed mission for the vehicle and numbers its progress).
 
 Message encoding, validation and the retry policy are ``autopilot.mission.wire``, which
-the ground station's side (``gcs.mission_transfer``) shares.
+the ground station's side (``gcs.protocol.mission_client``) shares.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Tracking metrics of a flight: rms and max 3-D position error and the paper's ITAE.
 
 One implementation for ``autopilot fly`` (``FlightRecord.metrics``) and ``gcs fly``
-(``gcs.flight_log``), on sampled arrays; pure numpy.
+(``gcs.files.flight_log``), on sampled arrays; pure numpy.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 ``lissajous_curve(item)`` turns a ``Lissajous`` mission item into a ``LissajousCurve``.
 The navigator flies it (``autopilot.flight.reference.LissajousSegment`` puts it into
 reference rows), the ground station streams it as guided position targets
-(``gcs.mission_plan``) and the MAVLink codec samples it into waypoints
+(``gcs.files.mission_plan``) and the MAVLink codec samples it into waypoints
 (``autopilot.mission.codec``), so all three fly the same curve.
 
 Two clocks:

@@ -1,7 +1,7 @@
 """MISSION_ITEM_INT / MISSION_ITEM messages <-> ``MavItem``, their validation, and the
 mission protocol's retry policy: the wire half of the mission protocol, shared by the
 vehicle (``autopilot.mavlink.mission_server``) and the ground station
-(``gcs.mission_transfer``).
+(``gcs.protocol.mission_client``).
 
 Retry policy (``RETRY_INTERVAL_S``, ``MAX_RETRIES``), the same at both ends. Retries are
 counted per item, as the spec counts them: the counter restarts whenever the awaited item

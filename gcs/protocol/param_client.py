@@ -7,7 +7,7 @@ PARAM_REQUEST_READ (up to ``attempts`` rounds). ``set`` sends PARAM_SET and wait
 echo: the PARAM_VALUE of that name. An echo equal to the requested value (as float32)
 means accepted; another value means the vehicle kept its own (refused), which a
 PARAM_ERROR may also say. No echo within ``timeout_s`` resends, up to ``attempts``
-(the command retry policy of ``gcs.commands``: 0.5 s, 10 attempts).
+(the command retry policy of ``gcs.protocol.command_client``: 0.5 s, 10 attempts).
 Values use C-cast encoding (integers travel as plain floats, as ArduPilot does).
 """
 
@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from gcs.commands import ATTEMPTS, RETRY_TIMEOUT_S
+from gcs.protocol.command_client import ATTEMPTS, RETRY_TIMEOUT_S
 
 Message = mavlink2.MAVLink_message
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32

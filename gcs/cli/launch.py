@@ -125,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"tricopter-sim: the vehicle exited at once (code {proc.returncode}):",
                   *tail, sep="\n  ", file=sys.stderr)
             return 1
-        from gcs.cli import main as gcs_main
+        from gcs.cli.main import main as gcs_main
 
         return gcs_main(["--connect", f"udpin:127.0.0.1:{port}", "--missions", args.missions,
                          "--log-dir", args.log_dir, *signing])

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Mission
-from gcs.mission_plan import UploadPlan
-from gcs.params import ParamEntry
-from gcs.vehicle_state import Snapshot
+from gcs.files.mission_plan import UploadPlan
+from gcs.protocol.param_client import ParamEntry
+from gcs.protocol.vehicle_state import Snapshot
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class PlanEvent:
 @dataclass(frozen=True)
 class FleetEvent:
     """Every vehicle's latest Snapshot (ascending sysid) and the active vehicle's sysid
-    (None before one is heard); sent by ``gcs.fleet.FleetLink`` a few times a second."""
+    (None before one is heard); sent by ``gcs.link.fleet_link.FleetLink`` a few times a second."""
 
     snapshots: tuple[Snapshot, ...]
     active: int | None

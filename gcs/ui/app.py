@@ -1,14 +1,15 @@
 """The Textual ground station: ``GcsApp(link, missions_dir)``.
 
-The app talks to the vehicle only through ``link`` (a ``gcs.link.VehicleLink``, or a
-fake with the same methods in tests). It subscribes to the link's events, which arrive
-on the link's thread, and turns each into a message posted to the widget that owns it:
-snapshots become replaceable ``Update`` messages (a 50 Hz stream never backs up the UI;
-the widgets paint at most about 12 times a second, together on the app's repaint tick),
-log lines, transfer progress and plan changes go to the log and mission panel, and
-parameter values to the parameters screen. With several vehicles (a
-``gcs.fleet.FleetLink``), its replaceable ``FleetEvent`` feeds the vehicle list and the
-plot's other vehicles; everything else is the active vehicle's.
+The app talks to the vehicle only through ``link`` (a ``gcs.link.interface.GroundLink``:
+a ``gcs.link.vehicle_link.VehicleLink``, or a fake with the same members in tests). It
+subscribes to the link's events, which arrive on the link's thread, and turns each into
+a message posted to the widget that owns it: snapshots become replaceable ``Update``
+messages (a 50 Hz stream never backs up the UI; the widgets paint at most about 12
+times a second, together on the app's repaint tick), log lines, transfer progress and
+plan changes go to the log and mission panel, and parameter values to the parameters
+screen. With several vehicles (a
+``gcs.link.fleet_link.FleetLink``), its replaceable ``FleetEvent`` feeds the vehicle list
+and the plot's other vehicles; everything else is the active vehicle's.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from textual.app import App
 from textual.binding import Binding
 from textual.types import NoActiveAppError
 
-from gcs.events import (
+from gcs.link.events import (
     FleetEvent,
     LinkEvent,
     LogEvent,
@@ -29,13 +30,14 @@ from gcs.events import (
     SnapshotEvent,
     TransferEvent,
 )
-from gcs.screens.flight import FlightScreen
-from gcs.screens.params import ParamsScreen
-from gcs.widgets.fleet_panel import FleetPanel
-from gcs.widgets.log_panel import LogPanel
-from gcs.widgets.mission_panel import MissionPanel
-from gcs.widgets.status_panels import SnapshotPanel
-from gcs.widgets.track_plot import TrackPlot
+from gcs.link.interface import GroundLink
+from gcs.ui.screens.flight import FlightScreen
+from gcs.ui.screens.params import ParamsScreen
+from gcs.ui.widgets.fleet_panel import FleetPanel
+from gcs.ui.widgets.log_panel import LogPanel
+from gcs.ui.widgets.mission_panel import MissionPanel
+from gcs.ui.widgets.status_panels import SnapshotPanel
+from gcs.ui.widgets.track_plot import TrackPlot
 
 
 class GcsApp(App):
@@ -47,7 +49,7 @@ class GcsApp(App):
     REPAINT_HZ = 12.0
     """The tick that paints throttled telemetry widgets (they paint at once when idle)."""
 
-    def __init__(self, link: Any, missions_dir: str | Path = "missions",
+    def __init__(self, link: GroundLink, missions_dir: str | Path = "missions",
                  takeoff_alt_m: float = 3.0) -> None:
         super().__init__()
         self.link = link
@@ -55,7 +57,7 @@ class GcsApp(App):
         self.flight = FlightScreen(link, self.missions_dir, takeoff_alt_m)
         self.params_screen = ParamsScreen(link)
         self._unsubscribe: Any = None
-        self.sub_title = getattr(link, "url", "")
+        self.sub_title = link.url
 
     async def on_mount(self) -> None:
         self.install_screen(self.params_screen, "params")

@@ -1,6 +1,7 @@
-"""What the ground station's links share (``gcs.link.VehicleLink``, ``gcs.fleet.FleetLink``):
-their ``step()`` run on a daemon thread, or by a caller waiting for a condition when no
-thread runs; and listeners that cannot stop the link.
+"""What the ground station's links share (``gcs.link.vehicle_link.VehicleLink``,
+``gcs.link.fleet_link.FleetLink``): their ``step()`` run on a daemon thread, or by a
+caller waiting for a condition when no thread runs; and listeners that cannot stop the
+link.
 
 A class using it sets ``_thread`` (None), ``_stop`` (a ``threading.Event``), ``_idle_s``
 (s between rounds), ``_clock`` (monotonic s), ``_lock``, ``_events`` (the events of

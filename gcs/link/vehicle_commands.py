@@ -7,27 +7,27 @@ mode it can be armed in; skipped when already in it), arm, MISSION_START (AUTO: 
 takeoff item lifts it off). A refusal stops the sequence and is logged once with the
 vehicle's reason (its STATUSTEXT, which may trail the COMMAND_ACK).
 
-``LinkCommands`` is a part of ``gcs.link.VehicleLink`` (which supplies the lock, the
-clock, ``_send``, ``_target`` and ``_log``); every public method is thread-safe and
-returns a handle that ends on the vehicle's answer. ``_command_replies`` and
+``VehicleCommands`` is a part of ``gcs.link.vehicle_link.VehicleLink``; what it needs of
+the link is ``gcs.link.vehicle_core.VehicleCore``. Every public method is thread-safe
+and returns a handle that ends on the vehicle's answer. ``_command_replies`` and
 ``_command_timers`` are the link's round: answers in, retries out.
 """
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from gcs.commands import CommandHandle, Commands, result_name
-from gcs.controller import CTRL_TYPE, ControllerHandle, ControllerSelect
-from gcs.events import ParamEvent
-from gcs.guided import CMD_DO_SET_MODE, CUSTOM_MODE_FLAG
-from gcs.mission_plan import UploadPlan
-from gcs.params import ParamClient, ParamSetHandle
-from gcs.vehicle_state import Snapshot, VehicleState, mode_number
+from gcs.files.mission_plan import UploadPlan
+from gcs.link.events import ParamEvent
+from gcs.link.vehicle_core import VehicleCore
+from gcs.protocol.command_client import CommandHandle, result_name
+from gcs.protocol.controller_select import CTRL_TYPE, ControllerHandle, ControllerSelect
+from gcs.protocol.guided_leg import CMD_DO_SET_MODE, CUSTOM_MODE_FLAG
+from gcs.protocol.param_client import ParamSetHandle
+from gcs.protocol.vehicle_state import Snapshot, mode_number
 
 Message = mavlink2.MAVLink_message
 FORCE_DISARM = 21196.0
@@ -78,21 +78,13 @@ class Refusal:
     until_s: float
 
 
-class LinkCommands:
+class VehicleCommands(VehicleCore):
     """Commands, parameters and controller selection of a VehicleLink (see module doc)."""
 
-    _lock: threading.RLock
-    _clock: Callable[[], float]
-    state: VehicleState
-    commands: Commands
-    params: ParamClient
-    _legs_done: set[int]
-    _controller_select: ControllerSelect | None
-    _refusals: list[Refusal]
-    _texts_heard: int
-    plan: UploadPlan | None
-    # VehicleLink supplies _send(msg) -> bool, _target() -> (sysid, compid),
-    # _log(level, text), _emit(event), _make_snapshot(now) and _warning_since(t).
+    # What it needs of the link: gcs.link.vehicle_core.VehicleCore. Its own state (the
+    # link initialises it):
+    _controller_select: ControllerSelect | None  # a controller selection in progress
+    _refusals: list[Refusal]  # refused steps waiting for the vehicle's reason
 
     # ---- the round -----------------------------------------------------------------
 
@@ -302,7 +294,7 @@ class LinkCommands:
 
     def set_controller(self, choice: str) -> ControllerHandle:
         """Switch to a controller by CTRL_TYPE number or by the label the vehicle
-        announces (``gcs.controller.ControllerSelect``); ValueError for an empty or
+        announces (``gcs.protocol.controller_select.ControllerSelect``); ValueError for an empty or
         negative choice. A selection in progress is superseded."""
         with self._lock:
             old = self._controller_select

@@ -3,8 +3,6 @@ value, sends PARAM_SET and shows the vehicle's echo (or that it kept its own val
 
 from __future__ import annotations
 
-from typing import Any
-
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal
@@ -12,8 +10,9 @@ from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import Button, DataTable, Footer, Header, Input, Label
 
-from gcs.events import ParamEvent
-from gcs.params import ParamEntry, parse_value, same_value
+from gcs.link.events import ParamEvent
+from gcs.link.interface import GroundLink
+from gcs.protocol.param_client import ParamEntry, parse_value, same_value
 
 TYPE_NAMES = {1: "uint8", 2: "int8", 3: "uint16", 4: "int16", 5: "uint32", 6: "int32",
               9: "float"}
@@ -39,7 +38,7 @@ class ParamsScreen(Screen):
             return (isinstance(message, ParamsScreen.ParamUpdate) and not self.event.echo
                     and message.event.entry.name == self.event.entry.name)
 
-    def __init__(self, link: Any) -> None:
+    def __init__(self, link: GroundLink) -> None:
         super().__init__(id="params")
         self.link = link
         self.entries: dict[str, ParamEntry] = {}
@@ -74,9 +73,7 @@ class ParamsScreen(Screen):
         self._fetch_if_needed()
 
     def _fetch_if_needed(self) -> None:
-        params = getattr(self.link, "params", None)
-        complete = bool(getattr(params, "complete", False))
-        if not complete:
+        if not self.link.params.complete:
             self.link.fetch_params()
             self._status("fetching the parameter table ...")
 

@@ -1,16 +1,20 @@
 """Many vehicles on one port: ``FleetLink`` shares one transport between one
-``gcs.link.VehicleLink`` per vehicle sysid, and acts as the link of the active one.
+``gcs.link.vehicle_link.VehicleLink`` per vehicle sysid, and acts as the link of the
+active one.
 
-The app and the headless commands use a FleetLink where they used a VehicleLink: every
-VehicleLink method and attribute (``arm``, ``upload_mission``, ``state``, ``plan``, ...)
-is the active vehicle's, so commands and uploads go to the active vehicle only. The
+The app and the headless commands use a FleetLink where they used a VehicleLink (both
+are a ``gcs.link.interface.GroundLink``): every vehicle member (``arm``,
+``upload_mission``, ``state``, ``plan``, ...) is the active vehicle's
+(``gcs.link.active_vehicle.ActiveVehicleLink``), so commands and uploads go to the
+active vehicle only. What it adds for several vehicles is ``FleetControl``. The
 first vehicle heard is active; ``select(sysid)`` changes it. ``vehicle(sysid)`` is one
 vehicle's own link (for commands to a chosen one), ``for_all(action)`` calls an action
 on each vehicle in turn, with its own target_system (not a target-0 broadcast, as
 QGroundControl's multi-vehicle actions).
 
-Routing: the FleetLink owns the transport (``autopilot.link.transport.UdpLinks``, or a
-fake), the thread and the ``.tlog`` (one file, every vehicle). A vehicle is a source
+Routing (``gcs.link.fleet_routing``): the FleetLink owns the transport
+(``autopilot.link.transport.UdpLinks``, or a fake), the thread and the ``.tlog`` (one
+file, every vehicle). A vehicle is a source
 sysid whose component MAV_COMP_ID_AUTOPILOT1 heartbeats as a vehicle (not MAV_TYPE_GCS,
 not MAV_AUTOPILOT_INVALID): from that heartbeat on, every message of that sysid goes to
 its VehicleLink, and that link sends to the peer (address) the vehicle sends from, with
@@ -33,94 +37,18 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
-
-from autopilot.link.peers import PeerPolicy
 from autopilot.link.transport import UdpLinks
-from gcs.events import FleetEvent, LinkEvent, LogEvent, PlanEvent, SnapshotEvent
-from gcs.link import DEFAULT_URL, Message, Transport, VehicleLink
-from gcs.stepped import SteppedLink
-from gcs.tlog import TlogWriter
-from gcs.vehicle_state import Snapshot
-
-FLEET_PEERS = PeerPolicy(max_peers=255, max_contacts=300)
-"""A GCS's peer table: room for a vehicle per sysid (the vehicle's default is 16)."""
-AUTOPILOT_COMPID = mavlink2.MAV_COMP_ID_AUTOPILOT1
-
-
-def is_vehicle_heartbeat(msg: Message) -> bool:
-    """A vehicle's autopilot heartbeat (compid 1, not a GCS, a real autopilot type)."""
-    return (msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == AUTOPILOT_COMPID
-            and msg.type != mavlink2.MAV_TYPE_GCS
-            and msg.autopilot != mavlink2.MAV_AUTOPILOT_INVALID)
+from gcs.files.tlog import TlogWriter
+from gcs.link.active_vehicle import ActiveVehicleLink
+from gcs.link.events import FleetEvent, LinkEvent, LogEvent, PlanEvent, SnapshotEvent
+from gcs.link.fleet_routing import FLEET_PEERS, SharedTlog, VehicleRoute, is_vehicle_heartbeat
+from gcs.link.interface import FleetControl, GroundLink, Transport
+from gcs.link.stepped import SteppedLink
+from gcs.link.vehicle_link import DEFAULT_URL, Message, VehicleLink
+from gcs.protocol.vehicle_state import Snapshot
 
 
-class _SharedTlog:
-    """The fleet's TlogWriter as each vehicle's: writes under a lock, close does nothing
-    (the fleet closes the file)."""
-
-    def __init__(self, writer: TlogWriter) -> None:
-        self._writer = writer
-        self._lock = threading.Lock()
-        self.path = writer.path
-
-    def write_message(self, msg: Message, wall_s: float) -> None:
-        with self._lock:
-            self._writer.write_message(msg, wall_s)
-
-    def close(self) -> None:
-        pass
-
-    def close_file(self) -> None:
-        with self._lock:
-            self._writer.close()
-
-
-class _Route:
-    """One vehicle's view of the shared transport (the Transport protocol): what the
-    fleet routed to it, and sends to the peer its vehicle sends from."""
-
-    def __init__(self, fleet: FleetLink) -> None:
-        self._fleet = fleet
-        self.sysid: int | None = None  # None: not bound to a vehicle yet
-        self.peer: Any = None
-        self._inbox: list[tuple[Any, Message]] = []
-        self.stats = getattr(fleet._transport, "stats", None)
-        trusted = getattr(fleet._transport, "trusted", None)
-        if trusted is not None:
-            self.trusted = trusted
-
-    def put(self, peer: Any, msg: Message) -> None:
-        """Queue a routed message (the fleet's lock is held)."""
-        self._inbox.append((peer, msg))
-
-    @property
-    def pending(self) -> bool:
-        return bool(self._inbox)
-
-    @property
-    def peers(self) -> tuple[Any, ...]:
-        with self._fleet._lock:
-            if self.sysid is None:
-                return self._fleet._unclaimed_peers()
-            return (self.peer,) if self.peer in self._fleet._peers() else ()
-
-    def receive(self) -> list[tuple[Any, Message]]:
-        with self._fleet._lock:
-            out, self._inbox = self._inbox, []
-        return out
-
-    def send(self, peer: Any, msg: Message) -> bool:
-        return self._fleet._transport_send(peer, msg)
-
-    def broadcast(self, msg: Message) -> int:
-        return sum(self._fleet._transport_send(p, msg) for p in self.peers)
-
-    def close(self) -> None:
-        pass
-
-
-class FleetLink(SteppedLink):
+class FleetLink(SteppedLink, ActiveVehicleLink, GroundLink, FleetControl):
     """The GCS's link to every vehicle on one transport (see module doc). Times in s."""
 
     _thread_name = "gcs-fleet"
@@ -150,13 +78,13 @@ class FleetLink(SteppedLink):
         self._transport = transport if transport is not None else UdpLinks(
             [url], sysid=sysid, compid=compid, signing_key=signing_key,
             peer_policy=FLEET_PEERS)
-        self._tlog = _SharedTlog(TlogWriter(tlog_path)) if tlog_path is not None else None
+        self._tlog = SharedTlog(TlogWriter(tlog_path)) if tlog_path is not None else None
         self._options = dict(sysid=sysid, compid=compid, clock=clock, wall_clock=wall_clock,
                              signing_key=signing_key, **vehicle_options)
         self._lock = threading.RLock()
         self._io = threading.Lock()
         self._links: list[VehicleLink] = []
-        self._routes: dict[int, _Route] = {}  # id(link) -> its route
+        self._routes: dict[int, VehicleRoute] = {}  # id(link) -> its route
         self._by_sysid: dict[int, VehicleLink] = {}
         self._last_step: dict[int, float] = {}
         self._snapshots: dict[int, Snapshot] = {}
@@ -175,7 +103,8 @@ class FleetLink(SteppedLink):
     # ---- vehicles ------------------------------------------------------------------
 
     def _new_vehicle(self) -> VehicleLink:
-        route = _Route(self)
+        route = VehicleRoute(self._lock, self._transport, self._peers, self._unclaimed_peers,
+                             self._transport_send)
         link = VehicleLink(self.url, transport=route, tlog_writer=self._tlog,  # type: ignore[arg-type]
                            **self._options)
         with self._lock:
@@ -257,12 +186,7 @@ class FleetLink(SteppedLink):
         with self._lock:
             return dict(sorted(self._snapshots.items()))
 
-    # ---- the VehicleLink surface: the active vehicle's --------------------------------
-
-    def __getattr__(self, name: str) -> Any:
-        if name.startswith("__") or name in ("_active", "_lock"):
-            raise AttributeError(name)
-        return getattr(self.active, name)
+    # ---- the link's own (the vehicle's members are the active one's: ActiveVehicleLink)
 
     @property
     def tlog_path(self) -> Path | None:
@@ -277,12 +201,6 @@ class FleetLink(SteppedLink):
         with self._lock:
             links = list(self._links)
         return sum(link.unsigned_dropped for link in links)
-
-    def snapshot(self) -> Snapshot:
-        return self.active.snapshot()
-
-    def fresh_snapshot(self) -> Snapshot:
-        return self.active.fresh_snapshot()
 
     # ---- lifetime ------------------------------------------------------------------
 

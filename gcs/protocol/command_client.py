@@ -7,7 +7,7 @@ broadcast); ``poll(now_s)`` resends after ``timeout_s`` with ``confirmation`` co
 keeps a command open without resending. One command per id is open at a time: a new one
 supersedes the old, which ends with an error. Times are the caller's clock, s.
 
-Retry policy (``RETRY_TIMEOUT_S``, ``ATTEMPTS``; ``gcs.params`` uses it for parameter
+Retry policy (``RETRY_TIMEOUT_S``, ``ATTEMPTS``; ``gcs.protocol.param_client`` uses it for parameter
 sets too): every 0.5 s, 10 attempts, so 5 s of silence before giving up.  An attempt
 fails when the command or its ACK is lost, with q = 1 - (1 - p)^2 for a loss p each way
 (0.36 at 20 %): 3 attempts would lose 1 command in 21 at 20 % loss, 10 lose 1 in 27 000

@@ -7,13 +7,14 @@ replaceable), painted on the app's repaint tick.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from rich.text import Text
 from textual.widgets import Static
 
-from gcs.events import FleetEvent
-from gcs.vehicle_state import Snapshot
-from gcs.widgets.base import Replaceable, Throttle
+from gcs.link.events import FleetEvent
+from gcs.protocol.vehicle_state import Snapshot
+from gcs.ui.widgets.base import Replaceable, Throttle
 
 MAX_ROWS = 8
 """Rows shown at most: a window around the active vehicle beyond that."""
@@ -72,6 +73,11 @@ class FleetPanel(Static):
         self.fleet = message.fleet
         if count_changed or self.throttle.due(time.monotonic()):
             self._show()
+
+    def show_active(self, sysid: int | None) -> None:
+        """Mark vehicle ``sysid`` active at once (the user chose it)."""
+        self.fleet = replace(self.fleet, active=sysid)
+        self._show()
 
     def repaint(self) -> None:
         """Paint a deferred update (the app's repaint tick)."""

@@ -3,7 +3,7 @@ points, transfer progress, and which item the vehicle is flying (▶) or has rea
 
 Every item kind has a row: the newer ones (loiter turns, spline waypoints, yaw, ROI,
 jumps, land start, camera and servo commands) with a readable detail, and an item class
-the GCS does not know by its class name (``gcs.mission_plan.item_summary``). The fence
+the GCS does not know by its class name (``gcs.files.mission_plan.item_summary``). The fence
 line (``#mission-fence``, hidden when there is neither) counts the fence's polygons and
 circles, inclusion and exclusion, and the rally points.
 
@@ -26,10 +26,10 @@ from autopilot.mission.fleet_file import is_fleet_file
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Mission
 from autopilot.mission.yaml_file import MissionFileError
-from gcs.events import TransferEvent
-from gcs.mission_plan import UploadPlan, fence_summary, item_summary
-from gcs.vehicle_state import Snapshot
-from gcs.widgets.base import Replaceable, Throttle
+from gcs.files.mission_plan import UploadPlan, fence_summary, item_summary
+from gcs.link.events import TransferEvent
+from gcs.protocol.vehicle_state import Snapshot
+from gcs.ui.widgets.base import Replaceable, Throttle
 
 MISSION_SUFFIXES = (".yaml", ".yml", ".plan", ".waypoints", ".wpl", ".txt")
 COLUMNS = ("state", "#", "kind", "x", "y", "z", "detail")

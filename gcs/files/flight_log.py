@@ -27,7 +27,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.metrics.tracking import tracking_metrics
-from gcs.tlog import read_tlog
+from gcs.files.tlog import read_tlog
 
 Message = mavlink2.MAVLink_message
 ARMED = mavlink2.MAV_MODE_FLAG_SAFETY_ARMED

@@ -5,7 +5,7 @@ with the GCS clock, the estimated vehicle clock, the vehicle's mode name and whe
 heartbeat arrived. It sends through two callables the link gives it: ``send(msg)`` and
 ``command(label, id, params, on_done)``.
 
-Sequence (see ``gcs.mission_plan``): switch to GUIDED (the vehicle holds at the
+Sequence (see ``gcs.files.mission_plan``): switch to GUIDED (the vehicle holds at the
 curve's first point, where AUTO brought it); once that is acknowledged, stream
 SET_POSITION_TARGET_LOCAL_NED (position, velocity, acceleration, yaw, yaw rate of the
 leg's ``LissajousCurve``, time 0 at the acknowledgement) every ``1/rate_hz`` s of *vehicle*
@@ -29,9 +29,9 @@ from collections.abc import Callable
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from gcs.commands import CommandHandle
-from gcs.mission_plan import GuidedLeg
-from gcs.vehicle_state import MODE_NUMBERS
+from gcs.files.mission_plan import GuidedLeg
+from gcs.protocol.command_client import CommandHandle
+from gcs.protocol.vehicle_state import MODE_NUMBERS
 
 Message = mavlink2.MAVLink_message
 FRAME_LOCAL_NED = mavlink2.MAV_FRAME_LOCAL_NED

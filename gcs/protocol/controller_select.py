@@ -3,7 +3,7 @@ the labels the vehicle announces.
 
 The vehicle says ``Controller: <LABEL>`` in a STATUSTEXT at start and on every change of
 its CTRL_TYPE parameter (``announced_controller`` reads it); the GCS shows the label it
-last heard, or ``CTRL_TYPE n`` before any (``gcs.vehicle_state.Snapshot.controller``).
+last heard, or ``CTRL_TYPE n`` before any (``gcs.protocol.vehicle_state.Snapshot.controller``).
 
 ``ControllerSelect`` brings the vehicle to a wanted controller, I/O-free, driven by the
 link (``start``, ``on_announcement``, ``poll`` on the GCS clock; it sets CTRL_TYPE
@@ -24,7 +24,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from gcs.params import ParamSetHandle
+from gcs.protocol.param_client import ParamSetHandle
 
 ANNOUNCEMENT = "Controller:"
 CTRL_TYPE = "CTRL_TYPE"

@@ -20,9 +20,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from gcs.headless import CliError, cmd_download, cmd_fly, cmd_plot, cmd_upload, signing_key
-from gcs.headless_fleet import LISTEN_S, cmd_vehicles
-from gcs.link import DEFAULT_URL
+from gcs.cli.headless import cmd_download, cmd_fly, cmd_plot, cmd_upload
+from gcs.cli.headless_fleet import LISTEN_S, cmd_vehicles
+from gcs.cli.session import CliError, signing_key
+from gcs.link.vehicle_link import DEFAULT_URL
 
 SUBCOMMANDS = ("upload", "download", "fly", "vehicles", "plot")
 
@@ -106,9 +107,9 @@ def sub_parser(name: str) -> argparse.ArgumentParser:
 
 def run_app(args: argparse.Namespace) -> int:
     """Open the link (recording a .tlog) and run the Textual app in the foreground."""
-    from gcs.app import GcsApp
-    from gcs.fleet import FleetLink
-    from gcs.tlog import default_tlog_path
+    from gcs.files.tlog import default_tlog_path
+    from gcs.link.fleet_link import FleetLink
+    from gcs.ui.app import GcsApp
 
     missions = Path(args.missions)
     if not missions.is_dir():

@@ -8,8 +8,8 @@ from pathlib import Path
 from rich.text import Text
 from textual.widgets import Static
 
-from gcs.vehicle_state import Snapshot
-from gcs.widgets.base import Replaceable, Throttle, fmt
+from gcs.protocol.vehicle_state import Snapshot
+from gcs.ui.widgets.base import Replaceable, Throttle, fmt
 
 
 class _Lines:

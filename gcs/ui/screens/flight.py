@@ -7,7 +7,7 @@ Start (``s``) on a disarmed vehicle asks first, as QGroundControl's slide-to-sta
 sends nothing. Without a vehicle or a mission it says why and asks nothing. On an armed
 vehicle it sends MISSION_START at once.
 
-Several vehicles (a ``gcs.fleet.FleetLink`` hearing more than one): the vehicle list
+Several vehicles (a ``gcs.link.fleet_link.FleetLink`` hearing more than one): the vehicle list
 appears above the plot; ``v`` / ``V`` make the next / previous vehicle active, and every
 key above acts on the active vehicle only. ``A``, ``T``, ``R``, ``L`` arm, take off,
 return and land every vehicle, one after the other (each with its own target_system);
@@ -17,7 +17,6 @@ key bar is full).
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -27,17 +26,18 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer, Header
 
-from gcs.link_commands import mission_start_problem
-from gcs.screens.confirm import ConfirmScreen
-from gcs.widgets.fleet_panel import FleetPanel
-from gcs.widgets.log_panel import LogPanel
-from gcs.widgets.mission_panel import MissionPanel
-from gcs.widgets.status_panels import LinkPanel, TelemetryPanel, VehiclePanel
-from gcs.widgets.track_plot import TrackPlot
+from gcs.link.interface import FleetControl, GroundLink
+from gcs.link.vehicle_commands import mission_start_problem
+from gcs.ui.screens.confirm import ConfirmScreen
+from gcs.ui.widgets.fleet_panel import FleetPanel
+from gcs.ui.widgets.log_panel import LogPanel
+from gcs.ui.widgets.mission_panel import MissionPanel
+from gcs.ui.widgets.status_panels import LinkPanel, TelemetryPanel, VehiclePanel
+from gcs.ui.widgets.track_plot import TrackPlot
 
 
 class FlightScreen(Screen):
-    """Everything needed to fly (see module doc). ``link`` is the app's VehicleLink."""
+    """Everything needed to fly (see module doc). ``link`` is the app's link."""
 
     BINDINGS = [
         Binding("a", "arm", "Arm"),
@@ -63,13 +63,13 @@ class FlightScreen(Screen):
     FLEET_ACTIONS = ("next_vehicle", "previous_vehicle", "all")
     """Actions shown and enabled only while the link hears several vehicles."""
 
-    def __init__(self, link: Any, missions_dir: Path, takeoff_alt_m: float = 3.0) -> None:
+    def __init__(self, link: GroundLink, missions_dir: Path, takeoff_alt_m: float = 3.0
+                 ) -> None:
         super().__init__(id="flight")
         self.link = link
         self.takeoff_alt_m = takeoff_alt_m
-        tlog = getattr(link, "tlog_path", None)
-        self.link_panel = LinkPanel(getattr(link, "url", ""), str(tlog) if tlog else None,
-                                    id="link-panel")
+        tlog = link.tlog_path
+        self.link_panel = LinkPanel(link.url, str(tlog) if tlog else None, id="link-panel")
         self.vehicle_panel = VehiclePanel(id="vehicle-panel")
         self.telemetry_panel = TelemetryPanel(id="telemetry-panel")
         self.plot = TrackPlot(id="plot")
@@ -104,9 +104,14 @@ class FlightScreen(Screen):
             return
         self.note(f"> {label}")
 
+    def fleet(self) -> FleetControl | None:
+        """The link's fleet control (None for a link to one vehicle)."""
+        return self.link if isinstance(self.link, FleetControl) else None
+
     def vehicle_count(self) -> int:
         """How many vehicles the link hears (1 for a lone VehicleLink)."""
-        return len(getattr(self.link, "vehicles", ())) or 1
+        fleet = self.fleet()
+        return (len(fleet.vehicles) if fleet is not None else 0) or 1
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         """Fleet keys only with several vehicles (hidden from the key bar otherwise)."""
@@ -200,25 +205,24 @@ class FlightScreen(Screen):
 
     def action_next_vehicle(self, step: int = 1) -> None:
         """Make the next vehicle (sysid order) active."""
-        select = getattr(self.link, "select_next", None)
-        if select is None or self.vehicle_count() < 2:
+        fleet = self.fleet()
+        if fleet is None or self.vehicle_count() < 2:
             return
-        sysid = select(step)
+        sysid = fleet.select_next(step)
         self.plot.clear_track()
-        self.fleet_panel.fleet = replace(self.fleet_panel.fleet, active=sysid)
-        self.fleet_panel._show()
+        self.fleet_panel.show_active(sysid)
 
     def action_previous_vehicle(self) -> None:
         self.action_next_vehicle(-1)
 
     def action_all(self, what: str) -> None:
         """``what`` ('arm', 'takeoff', 'rtl', 'land') on every vehicle in turn."""
-        for_all = getattr(self.link, "for_all", None)
-        if for_all is None:
+        fleet = self.fleet()
+        if fleet is None:
             return
         calls = {"arm": lambda k: k.arm(), "rtl": lambda k: k.rtl(), "land": lambda k: k.land(),
                  "takeoff": lambda k: k.takeoff(self.takeoff_alt_m)}
-        results = for_all(calls[what])
+        results = fleet.for_all(calls[what])
         label = f"takeoff to {self.takeoff_alt_m:g} m" if what == "takeoff" else what
         self.note(f"> {label} all: vehicles {', '.join(str(k) for k in results)}")
         for sysid, result in results.items():

@@ -26,28 +26,26 @@ from autopilot.mission.flight_time import default_time_limit
 from autopilot.mission.geo import local_to_global
 from autopilot.mission.model import Home
 from autopilot.mission.yaml_file import MissionFileError
-from gcs.commands import CommandHandle
-from gcs.controller import parse_choice
-from gcs.flight_log import load_tlog_track
-from gcs.headless import (
+from gcs.cli.flight_report import plot_track, print_result, result_dict
+from gcs.cli.session import (
     COMMAND_TIMEOUT_S,
     CONTROLLER_TIMEOUT_S,
     CliError,
     FlightWatch,
-    _mission_done,
-    _must,
-    _no_heartbeat,
-    _open,
-    _print_result,
-    _upload,
-    _wait_initialised,
-    plot_track,
-    result_dict,
+    mission_done,
+    must_succeed,
+    no_heartbeat_error,
+    open_fleet_link,
     signing_key,
+    upload_or_fail,
+    wait_initialised,
 )
-from gcs.link import VehicleLink
-from gcs.tlog import default_tlog_path
-from gcs.vehicle_state import Snapshot
+from gcs.files.flight_log import load_tlog_track
+from gcs.files.tlog import default_tlog_path
+from gcs.link.interface import GroundLink
+from gcs.protocol.command_client import CommandHandle
+from gcs.protocol.controller_select import parse_choice
+from gcs.protocol.vehicle_state import Snapshot
 
 LISTEN_S = 3.0
 """How long (s) `gcs vehicles` listens by default."""
@@ -70,7 +68,7 @@ def vehicle_dict(snap: Snapshot) -> dict:
 
 def cmd_vehicles(args) -> int:  # noqa: ANN001 - argparse.Namespace
     """List the vehicles heard within ``--listen-s`` (exit 1 if none)."""
-    link = _open(args.connect, args.tlog, signing_key(args))
+    link = open_fleet_link(args.connect, args.tlog, signing_key(args))
     try:
         link.wait_until(lambda: False, args.listen_s)
         snaps = [k.fresh_snapshot() for k in map(link.vehicle, link.vehicles) if k is not None]
@@ -78,7 +76,7 @@ def cmd_vehicles(args) -> int:  # noqa: ANN001 - argparse.Namespace
         link.stop()
         raise
     if not snaps:
-        raise _no_heartbeat(link, args.connect, args.listen_s, None)
+        raise no_heartbeat_error(link, args.connect, args.listen_s, None)
     link.stop()
     rows = [vehicle_dict(s) for s in snaps]
     if args.json:
@@ -101,7 +99,7 @@ def cmd_vehicles(args) -> int:  # noqa: ANN001 - argparse.Namespace
 class _Flight:
     """One vehicle of a fleet flight: its entry, link, start handle and outcome."""
 
-    def __init__(self, entry: FleetEntry, link: VehicleLink) -> None:
+    def __init__(self, entry: FleetEntry, link: GroundLink) -> None:
         self.entry, self.link = entry, link
         self.started: CommandHandle | None = None  # the fly_mission handle
         self.started_s = 0.0  # when it was sent (monotonic s)
@@ -127,17 +125,17 @@ def cmd_fly_fleet(args) -> int:  # noqa: ANN001 - argparse.Namespace
         except ValueError as exc:
             raise CliError(str(exc)) from None
     tlog = Path(args.tlog) if args.tlog else default_tlog_path("logs")
-    link = _open(args.connect, tlog, signing_key(args))
+    link = open_fleet_link(args.connect, tlog, signing_key(args))
     try:
         if not link.wait_vehicles(set(fleet.sysids), args.connect_timeout):
-            raise _no_heartbeat(link, args.connect, args.connect_timeout, set(fleet.sysids))
+            raise no_heartbeat_error(link, args.connect, args.connect_timeout, set(fleet.sysids))
         flights = [_Flight(e, link.vehicle(e.sysid)) for e in fleet.entries]  # type: ignore[arg-type]
         link.wait_until(lambda: all(f.link.clock_estimate.measured for f in flights), 2.0)
         _prepare(flights, args.controller)
         _fly(flights)
         snaps = {f.entry.sysid: f.link.fresh_snapshot() for f in flights}
         done = {f.entry.sysid: (f.outcome or (False, "not started"))[0]
-                and _mission_done(f.link) for f in flights}
+                and mission_done(f.link) for f in flights}
     finally:
         link.stop()
     results = []
@@ -165,7 +163,7 @@ def cmd_fly_fleet(args) -> int:  # noqa: ANN001 - argparse.Namespace
               f"{sum(r['completed'] for r in results)} completed")
         for r in results:
             print(f"vehicle {r['sysid']} (start +{r['start_offset_s']:g} s):")
-            _print_result(r)
+            print_result(r)
     return 0 if all_done else 1
 
 
@@ -177,11 +175,11 @@ def _prepare(flights: list[_Flight], controller: str | None) -> None:
     for f in flights:
         who = f"vehicle {f.entry.sysid}: "
         if controller is not None:
-            _must(f.link, f.link.set_controller(controller), f"{who}set the controller",
-                  CONTROLLER_TIMEOUT_S)
-        _upload(f.link, f.entry.mission, who)
+            must_succeed(f.link, f.link.set_controller(controller),
+                         f"{who}set the controller", CONTROLLER_TIMEOUT_S)
+        upload_or_fail(f.link, f.entry.mission, who)
     for f in flights:
-        _wait_initialised(f.link)
+        wait_initialised(f.link)
 
 
 def _fly(flights: list[_Flight]) -> None:

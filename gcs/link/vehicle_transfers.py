@@ -1,10 +1,11 @@
 """The link's mission transfers: upload, download and clear (one at a time), and the
 plan the GCS then knows the vehicle holds.
 
-``MissionTransfers`` is a part of ``gcs.link.VehicleLink`` (which supplies the lock, the
-clock, ``_send``, ``_target``, ``_log`` and ``_emit``); ``_transfer_replies`` and
-``_transfer_timers`` are the link's round. The protocol itself is
-``gcs.mission_transfer`` (I/O-free).
+``MissionTransfers`` is a part of ``gcs.link.vehicle_link.VehicleLink``; what it needs of
+the link is ``gcs.link.vehicle_core.VehicleCore``. ``_transfer_replies`` and
+``_transfer_timers`` are the link's round. A job's stages and handle are
+``gcs.link.transfer_stages``; the protocol itself is ``gcs.protocol.mission_client``
+(I/O-free).
 
 A mission goes with its geofence and rally points, as QGroundControl sends them: one
 transfer per mission_type, mission (0), then fence (1), then rally (2), all behind one
@@ -28,112 +29,58 @@ download fails saying so (no default home is assumed).
 
 from __future__ import annotations
 
-import threading
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.mission.codec import MissionCodecError, mav_items_to_mission
 from autopilot.mission.fence import (
     FenceError,
     Geofence,
-    RallyPoint,
     check_fence,
     check_rally,
-    fence_from_mav_items,
     fence_to_mav_items,
-    rally_from_mav_items,
     rally_to_mav_items,
 )
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.mission.wire import FENCE, MISSION, RALLY
-from gcs.commands import CommandHandle
-from gcs.events import PlanEvent, TransferEvent, TransferHandle
-from gcs.guided import GuidedLegRunner
-from gcs.mission_plan import UploadPlan, build_plan
-from gcs.mission_transfer import MissionDownload, MissionUpload
-from gcs.vehicle_state import VehicleState
+from gcs.files.mission_plan import UploadPlan, build_plan
+from gcs.link.events import PlanEvent, TransferEvent, TransferHandle
+from gcs.link.transfer_stages import (
+    CAPABILITY,
+    CAPABILITY_NAME,
+    HOME_WAIT_S,
+    NO_HOME,
+    WHAT,
+    PlanTransferHandle,
+    Stage,
+    Transfer,
+    counts_text,
+    downloaded_mission,
+    has_fence,
+    same_commands,
+    same_items,
+    stage_label,
+)
+from gcs.link.vehicle_core import VehicleCore
+from gcs.protocol.command_client import CommandHandle
+from gcs.protocol.mission_client import MissionDownload, MissionUpload
 
 Message = mavlink2.MAVLink_message
-Transfer = MissionUpload | MissionDownload
-HOME_WAIT_S = 3.0
-"""How long (GCS s) a finished download waits for the vehicle's HOME_POSITION."""
-NO_HOME = ("the vehicle's home position is unknown (no HOME_POSITION received, "
-           "MAV_CMD_GET_HOME_POSITION unanswered): cannot place its mission")
-CAPABILITY = {FENCE: mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,
-              RALLY: mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY}
-"""The AUTOPILOT_VERSION capability bit a vehicle needs for each mission_type."""
-CAPABILITY_NAME = {FENCE: "MAV_PROTOCOL_CAPABILITY_MISSION_FENCE",
-                   RALLY: "MAV_PROTOCOL_CAPABILITY_MISSION_RALLY"}
-WHAT = {MISSION: "mission", FENCE: "fence", RALLY: "rally points"}
 
 
-@dataclass
-class PlanTransferHandle(TransferHandle):
-    """A transfer of a mission and (when there are and the vehicle takes them) its fence
-    and rally points. ``progress`` is the mission's; ``counts`` the items per type sent or
-    received ('mission', 'fence', 'rally'); ``notes`` what was left out and why."""
-
-    fence_items: list[MavItem] = field(default_factory=list)
-    rally_items: list[MavItem] = field(default_factory=list)
-    counts: dict[str, int] = field(default_factory=dict)
-    notes: list[str] = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class _Stage:
-    """One mission_type's transfer of a job: a download, or an upload of ``fence``/``rally``
-    (encoded when it starts, around the home known then) or of ``items``."""
-
-    mission_type: int
-    download: bool
-    items: tuple[MavItem, ...] = ()
-    fence: Geofence | None = None
-    rally: tuple[RallyPoint, ...] = ()
-    origin: Home | None = None  # None: the vehicle's home
-
-    @property
-    def clears(self) -> bool:
-        """True for an upload with nothing in it (it clears what the vehicle holds)."""
-        return (not self.download and self.mission_type != MISSION
-                and (self.fence is None or self.fence.empty and self.fence.return_point is None)
-                and not self.rally)
-
-
-def has_fence(mission: Mission) -> bool:
-    """True when ``mission`` has a fence to upload (a polygon, circle or return point)."""
-    f = mission.fence
-    return f is not None and (not f.empty or f.return_point is not None)
-
-
-def stage_label(kind: str, mission_type: int) -> str:
-    """'upload', 'fence upload', 'rally download': what TransferEvents call a stage."""
-    return kind if mission_type == MISSION else f"{WHAT[mission_type].split()[0]} {kind}"
-
-
-class MissionTransfers:
+class MissionTransfers(VehicleCore):
     """Mission upload, download and clear of a VehicleLink (see module doc)."""
 
-    _lock: threading.RLock
-    _clock: Callable[[], float]
-    sysid: int
-    compid: int
-    frame: str
-    state: VehicleState
-    plan: UploadPlan | None
-    runner: GuidedLegRunner | None
-    _legs_done: set[int]
-    _transfer: Transfer | None
-    _transfer_handle: TransferHandle | None
-    _transfer_plan: UploadPlan | None
-    _home_wait: tuple[TransferHandle, float] | None
-    # VehicleLink supplies _send(msg) -> bool, _target(), _log(level, text), _emit(event),
-    # _command(label, command, params) and request_home() (gcs.link_commands).
+    # What it needs of the link: gcs.link.vehicle_core.VehicleCore. Its own state (the
+    # link initialises the first four):
+    _transfer: Transfer | None  # the stage's transfer in progress
+    _transfer_handle: TransferHandle | None  # the job's handle
+    _transfer_plan: UploadPlan | None  # the plan an upload job sends
+    _home_wait: tuple[TransferHandle, float] | None  # a download waiting for the home
     capabilities: int | None = None
     """AUTOPILOT_VERSION.capabilities (MAV_PROTOCOL_CAPABILITY bits), None until heard."""
-    _stages: tuple[_Stage, ...] = ()  # the job's stages still to run
+    _stages: tuple[Stage, ...] = ()  # the job's stages still to run
     _caps_request: CommandHandle | None = None
     _stage_wait_until: float | None = None  # a stage waiting for the home, until then (s)
 
@@ -141,7 +88,7 @@ class MissionTransfers:
 
     def upload(self, plan: UploadPlan) -> PlanTransferHandle:
         """Upload a plan's items (the mission only); on success it becomes ``self.plan``."""
-        return self._begin_job("upload", [_Stage(MISSION, False, plan.items)], plan)
+        return self._begin_job("upload", [Stage(MISSION, False, plan.items)], plan)
 
     def upload_mission(self, mission: Mission) -> PlanTransferHandle:
         """Build the plan of ``mission`` (frame ``self.frame``) and upload it, then its
@@ -157,17 +104,17 @@ class MissionTransfers:
         origin = None if self.frame == "local" else (mission.home or Home())
         # As QGroundControl: the fence and rally points always follow the mission, empty
         # ones too, so that a plan without them clears what the vehicle held before.
-        stages = [_Stage(MISSION, False, plan.items),
-                  _Stage(FENCE, False, fence=mission.fence if has_fence(mission) else None,
+        stages = [Stage(MISSION, False, plan.items),
+                  Stage(FENCE, False, fence=mission.fence if has_fence(mission) else None,
                          origin=origin),
-                  _Stage(RALLY, False, rally=tuple(mission.rally), origin=origin)]
+                  Stage(RALLY, False, rally=tuple(mission.rally), origin=origin)]
         return self._begin_job("upload", stages, plan)
 
     def download(self) -> PlanTransferHandle:
         """Download the vehicle's mission, fence and rally points; ``handle.items`` and
         ``handle.mission`` on success (an error if the vehicle's home stays unknown, see
         module doc)."""
-        stages = [_Stage(t, True) for t in (MISSION, FENCE, RALLY)]
+        stages = [Stage(t, True) for t in (MISSION, FENCE, RALLY)]
         handle = self._begin_job("download", stages)
         if not handle.done and self.state.home is None:
             self.request_home()
@@ -175,7 +122,7 @@ class MissionTransfers:
 
     def clear_mission(self) -> PlanTransferHandle:
         """Clear the vehicle's mission (an upload of no items)."""
-        return self._begin_job("clear", [_Stage(MISSION, False)])
+        return self._begin_job("clear", [Stage(MISSION, False)])
 
     # ---- the round -----------------------------------------------------------------
 
@@ -208,7 +155,7 @@ class MissionTransfers:
         return (self._transfer is not None or self._home_wait is not None
                 or bool(self._stages) or (h is not None and not h.done))
 
-    def _begin_job(self, kind: str, stages: list[_Stage],
+    def _begin_job(self, kind: str, stages: list[Stage],
                    plan: UploadPlan | None = None) -> PlanTransferHandle:
         with self._lock:
             handle = PlanTransferHandle(kind)
@@ -275,7 +222,7 @@ class MissionTransfers:
         else:
             self._finish_transfer(handle, None)
 
-    def _capability_problem(self, stage: _Stage, kind: str) -> str | None:
+    def _capability_problem(self, stage: Stage, kind: str) -> str | None:
         """'' if the vehicle takes ``stage``'s type, why not if it does not, None while its
         AUTOPILOT_VERSION may still come."""
         caps = self.capabilities
@@ -295,7 +242,7 @@ class MissionTransfers:
                 f"{'fences' if stage.mission_type == FENCE else 'rally points'} (no "
                 f"{CAPABILITY_NAME[stage.mission_type]} in its AUTOPILOT_VERSION): {done}")
 
-    def _stage_items(self, stage: _Stage, now: float) -> list[MavItem] | str | None:
+    def _stage_items(self, stage: Stage, now: float) -> list[MavItem] | str | None:
         """The items ``stage`` uploads ([] for a download); None while waiting for the
         vehicle's home; an error string if it never came."""
         if stage.download or stage.mission_type == MISSION or stage.clears:
@@ -319,7 +266,7 @@ class MissionTransfers:
         except ValueError as exc:  # e.g. a point too far from home for a latitude
             return f"{WHAT[stage.mission_type]} upload: cannot place it: {exc}"
 
-    def _start_stage(self, stage: _Stage, items: list[MavItem], now: float) -> None:
+    def _start_stage(self, stage: Stage, items: list[MavItem], now: float) -> None:
         sysid, compid = self._target()
         own = dict(sysid=self.sysid, compid=self.compid, mission_type=stage.mission_type)
         if stage.download:
@@ -368,7 +315,7 @@ class MissionTransfers:
         handle.finish(error)
         self._emit(TransferEvent(handle.kind, done, total, True, error))
         if error is None:
-            self._log("info", f"mission {handle.kind}: done ({_counts(handle, total)})")
+            self._log("info", f"mission {handle.kind}: done ({counts_text(handle, total)})")
         else:
             self._log("error", f"mission {handle.kind}: {error}")
 
@@ -388,23 +335,11 @@ class MissionTransfers:
         self._emit(PlanEvent(plan, plan.mission if plan is not None else None))
 
     def _adopt_download(self, handle: TransferHandle, home: Home) -> str | None:
-        try:
-            mission = mav_items_to_mission(handle.items, home, name="vehicle")
-        except MissionCodecError as exc:
-            return f"cannot read the vehicle's mission: {exc}"
-        if isinstance(handle, PlanTransferHandle):
-            try:
-                fence = fence_from_mav_items(handle.fence_items, home)
-            except FenceError as exc:
-                return f"cannot read the vehicle's fence: {exc}"
-            try:
-                rally = rally_from_mav_items(handle.rally_items, home)
-            except FenceError as exc:
-                return f"cannot read the vehicle's rally points: {exc}"
-            keep = not fence.empty or fence.return_point is not None
-            mission = replace(mission, fence=fence if keep else None, rally=rally)
+        mission = downloaded_mission(handle, home)
+        if isinstance(mission, str):
+            return mission
         handle.mission = mission
-        if self.plan is not None and _same_items(self.plan.items, handle.items):
+        if self.plan is not None and same_items(self.plan.items, handle.items):
             if self.plan.mission.fence != mission.fence or \
                     self.plan.mission.rally != mission.rally:
                 self.plan = replace(self.plan, mission=replace(
@@ -412,28 +347,7 @@ class MissionTransfers:
             self._emit(PlanEvent(self.plan, self.plan.mission))
             return None
         rebuilt = build_plan(mission, self.frame, home) if mission.items else None
-        if rebuilt is not None and not _same_commands(rebuilt.items, handle.items):
+        if rebuilt is not None and not same_commands(rebuilt.items, handle.items):
             rebuilt = UploadPlan(mission, tuple(handle.items), (None,) * len(handle.items), ())
         self._adopt_plan(rebuilt)
         return None
-
-
-def _counts(handle: TransferHandle, total: int) -> str:
-    """'7 items', or '7 items; fence 5 items; rally 2 points'."""
-    text = f"{total} items"
-    counts = handle.counts if isinstance(handle, PlanTransferHandle) else {}
-    if "fence" in counts:
-        text += f"; fence {counts['fence']} items"
-    if "rally" in counts:
-        text += f"; rally {counts['rally']} points"
-    return text
-
-
-def _same_items(a: tuple[MavItem, ...], b: list[MavItem]) -> bool:
-    keys = ("command", "frame", "x", "y")
-    return len(a) == len(b) and all(
-        all(getattr(p, k) == getattr(q, k) for k in keys) for p, q in zip(a, b, strict=True))
-
-
-def _same_commands(a: tuple[MavItem, ...], b: list[MavItem]) -> bool:
-    return [i.command for i in a] == [i.command for i in b]

@@ -1,8 +1,10 @@
-"""The ground station's side of the link: one ``VehicleLink`` for the app and the headless
-commands. This module is its thread and transport; its commands (arm, modes, takeoff,
-parameters, the controller) are ``gcs.link_commands`` and its mission transfers
-(upload, download, clear) ``gcs.link_transfers``. A new COMMAND_LONG goes in
-``link_commands``; a new message the GCS tracks goes in ``gcs.vehicle_state``.
+"""The ground station's link to one vehicle: ``VehicleLink``, a
+``gcs.link.interface.GroundLink`` for the app and the headless commands. This module is
+its thread and transport; its commands (arm, modes, takeoff, parameters, the
+controller) are ``gcs.link.vehicle_commands`` and its mission transfers (upload,
+download, clear) ``gcs.link.vehicle_transfers``, parts that declare what they need of
+it in ``gcs.link.vehicle_core``. A new COMMAND_LONG goes in ``vehicle_commands``; a new
+message the GCS tracks goes in ``gcs.protocol.vehicle_state``.
 
 It owns the transport (``autopilot.link.transport.UdpLinks``, default
 ``udpin:127.0.0.1:14550``: it listens and learns the vehicle as its peer; with
@@ -11,21 +13,23 @@ replayed messages are dropped, counted in ``link_stats.bad_signatures``, and uns
 ones are ignored but for RADIO_STATUS, counted in ``unsigned_dropped``), sends its own
 HEARTBEAT (MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID) at 1 Hz of wall time, as every ground
 station does (the vehicle counts its link timeouts in wall seconds), tracks the vehicle
-(``gcs.vehicle_state``), streams guided legs (``gcs.guided``: the Lissajous items, see
-``gcs.mission_plan``) and records every packet both ways in a ``.tlog``.
+(``gcs.protocol.vehicle_state``), streams guided legs (``gcs.protocol.guided_leg``: the
+Lissajous items, see ``gcs.files.mission_plan``) and records every packet both ways in a
+``.tlog``.
 
-Several vehicles on one port: ``gcs.fleet.FleetLink`` runs one VehicleLink per vehicle
-over a shared transport (each gets a routed view of it, and ``tlog_writer``, the fleet's
-one .tlog); a lone VehicleLink tracks the first vehicle it hears.
+Several vehicles on one port: ``gcs.link.fleet_link.FleetLink`` runs one VehicleLink per
+vehicle over a shared transport (each gets a routed view of it, and ``tlog_writer``, the
+fleet's one .tlog); a lone VehicleLink tracks the first vehicle it hears.
 
 Driving: ``step(now_s)`` does one round (receive, handle, timers) on the GCS's monotonic
 clock; ``start()`` runs it on a daemon thread, ``stop()`` ends it. Tests call ``step``
-with fake time and a fake transport (anything with ``receive()``, ``send(peer, msg)``,
-``broadcast(msg)``, ``peers`` and ``close()``). Every public method is thread-safe.
-Listeners (``subscribe``) get ``gcs.events`` objects on the link's thread, after the
-round that made them, outside the link's lock. A listener that raises does not stop the
-link: the first exception of each listener is logged (``logging``, logger ``gcs.link``)
-with its traceback, and all are counted in ``listener_errors``.
+with fake time and a fake transport (a ``gcs.link.interface.Transport``:
+``receive()``, ``send(peer, msg)``, ``broadcast(msg)``, ``peers`` and ``close()``).
+Every public method is thread-safe. Listeners (``subscribe``) get ``gcs.link.events``
+objects on the link's thread, after the round that made them, outside the link's lock.
+A listener that raises does not stop the link: the first exception of each listener is
+logged (``logging``, logger ``gcs.link``) with its traceback, and all are counted in
+``listener_errors``.
 """
 
 from __future__ import annotations
@@ -36,28 +40,25 @@ import time
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.link.transport import UdpLinks
-from gcs.commands import RETRY_TIMEOUT_S, Commands
-from gcs.controller import ControllerSelect, announced_controller
-from gcs.events import (
-    LinkEvent,
-    LogEvent,
-    SnapshotEvent,
-    TransferHandle,
-)
-from gcs.guided import ClockEstimate, GuidedLegRunner
-from gcs.link_commands import LinkCommands, Refusal
-from gcs.link_transfers import MissionTransfers, Transfer
-from gcs.mission_plan import UploadPlan
-from gcs.params import ParamClient, ParamEntry
-from gcs.statustext import StatusTextAssembler
-from gcs.stepped import SteppedLink
-from gcs.tlog import TlogWriter
-from gcs.vehicle_state import Snapshot, VehicleState
+from gcs.files.mission_plan import UploadPlan
+from gcs.files.tlog import TlogWriter
+from gcs.link.events import LinkEvent, LogEvent, SnapshotEvent, TransferHandle
+from gcs.link.interface import GroundLink, Transport
+from gcs.link.stepped import SteppedLink
+from gcs.link.transfer_stages import Transfer
+from gcs.link.vehicle_commands import Refusal, VehicleCommands
+from gcs.link.vehicle_transfers import MissionTransfers
+from gcs.protocol.command_client import RETRY_TIMEOUT_S, Commands
+from gcs.protocol.controller_select import ControllerSelect, announced_controller
+from gcs.protocol.guided_leg import ClockEstimate, GuidedLegRunner
+from gcs.protocol.param_client import ParamClient, ParamEntry
+from gcs.protocol.statustext import StatusTextAssembler
+from gcs.protocol.vehicle_state import Snapshot, VehicleState
 
 Message = mavlink2.MAVLink_message
 DEFAULT_URL = "udpin:127.0.0.1:14550"
@@ -65,18 +66,7 @@ SEVERITY_LEVEL = {0: "error", 1: "error", 2: "error", 3: "error", 4: "warning"}
 logger = logging.getLogger("gcs.link")
 
 
-class Transport(Protocol):
-    """What the link needs of a transport (UdpLinks has it)."""
-
-    @property
-    def peers(self) -> tuple[Any, ...]: ...
-    def receive(self) -> list[tuple[Any, Message]]: ...
-    def send(self, peer: Any, msg: Message) -> bool: ...
-    def broadcast(self, msg: Message) -> int: ...
-    def close(self) -> None: ...
-
-
-class VehicleLink(SteppedLink, LinkCommands, MissionTransfers):
+class VehicleLink(SteppedLink, VehicleCommands, MissionTransfers, GroundLink):
     """GCS side of every protocol (see module doc). Times in s, ``now_s`` monotonic."""
 
     def __init__(

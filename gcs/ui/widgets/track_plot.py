@@ -29,11 +29,11 @@ from textual.widget import Widget
 from autopilot.mission.fence import Geofence, RallyPoint
 from autopilot.mission.geo import global_to_local
 from autopilot.mission.model import Home, Mission
-from gcs.events import FleetEvent
-from gcs.mission_plan import planned_path
-from gcs.vehicle_state import Snapshot
-from gcs.widgets.base import Replaceable
-from gcs.widgets.braille import BrailleCanvas, Viewport
+from gcs.files.mission_plan import planned_path
+from gcs.link.events import FleetEvent
+from gcs.protocol.vehicle_state import Snapshot
+from gcs.ui.widgets.base import Replaceable
+from gcs.ui.widgets.braille import BrailleCanvas, Viewport
 
 PLAN = "grey50"
 TRACK = "green"
