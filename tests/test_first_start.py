@@ -25,7 +25,8 @@ from autopilot.flight.kernel_readiness import KernelReadiness, background_argv
 from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.yaml_file import load_mission
 from autopilot.vehicle.prearm import INITIALISING
-from tests.gcs_fakes import FakeVehicle, LiveTransport
+from tests.gcs_fake_links import LiveTransport
+from tests.gcs_fakes import FakeVehicle
 from tests.test_realtime import Clock, FakeLinks
 from tests.test_vehicle_protocol import MISSIONS, Gcs
 
@@ -302,7 +303,7 @@ class BootingVehicle(FakeVehicle):
 async def test_gcs_vehicle_panel_says_initialising_while_the_vehicle_boots():
     from gcs.link.vehicle_link import VehicleLink
     from gcs.ui.app import GcsApp
-    from tests.test_gcs_app import MISSIONS, SIZE, text_of, wait_until
+    from tests.gcs_app_pilot import MISSIONS, SIZE, text_of, wait_until
 
     vehicle = BootingVehicle()
     link = VehicleLink(transport=LiveTransport(vehicle))

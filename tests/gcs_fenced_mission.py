@@ -1,0 +1,58 @@
+"""The fenced mission of the ground station's geofence tests (every kind of item, an
+inclusion and an exclusion polygon, an exclusion circle, a return point and two rally
+points), its home, and ``key`` to compare MAVLink items."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from autopilot.mission.fence import (
+    FenceCircle,
+    FencePolygon,
+    FenceReturnPoint,
+    Geofence,
+    RallyPoint,
+)
+from autopilot.mission.mav_item import MavItem
+from autopilot.mission.model import (
+    Command,
+    ConditionYaw,
+    Home,
+    Jump,
+    Land,
+    LandStart,
+    LoiterTurns,
+    Mission,
+    SetRoi,
+    SplineWaypoint,
+    Takeoff,
+    Waypoint,
+)
+
+HOME = Home(47.397742, 8.545594, 488.0)
+
+
+MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+
+
+FENCE = Geofence(
+    polygons=(FencePolygon(((-20.0, -20.0), (-20.0, 20.0), (20.0, 20.0), (20.0, -20.0))),
+              FencePolygon(((5.0, 5.0), (5.0, 8.0), (8.0, 8.0)), inclusion=False)),
+    circles=(FenceCircle(0.0, 10.0, 3.0, inclusion=False),),
+    return_point=FenceReturnPoint(1.0, 1.0, 5.0))
+
+
+RALLY_POINTS = (RallyPoint(10.0, -10.0, 8.0), RallyPoint(-10.0, 12.0, 6.0))
+
+
+ITEMS = (Takeoff(3.0), Waypoint(5.0, 0.0, 3.0), LoiterTurns(5.0, 0.0, 3.0, 2.0, 4.0),
+         SplineWaypoint(5.0, 5.0, 3.0), ConditionYaw(90.0), SetRoi(0.0, 10.0, 1.0),
+         Jump(1, 2), LandStart(), Command(183, (9.0, 1900.0, 0.0, 0.0, 0.0, 0.0, 0.0)),
+         Land())
+
+
+MISSION = Mission("fenced", ITEMS, fence=FENCE, rally=RALLY_POINTS)
+
+
+def key(item: MavItem) -> tuple:
+    return (item.seq, item.command, item.frame, item.x, item.y, item.param1)

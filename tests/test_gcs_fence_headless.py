@@ -1,0 +1,79 @@
+"""Headless `gcs upload` and `gcs download` with a fence and rally points, against a fake
+vehicle that takes them (or not)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from gcs.cli import headless
+from gcs.cli.main import main
+from gcs.files.mission_plan import build_plan
+from gcs.link.vehicle_link import VehicleLink
+from tests.gcs_fake_links import LiveTransport
+from tests.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
+from tests.gcs_fenced_mission import ITEMS, MISSION
+
+R = mavlink2
+
+
+@pytest.fixture
+def fake_vehicle_link(monkeypatch):
+    """`gcs` subcommands against a FakeVehicle (on its own clock, stepped by a real link
+    thread) instead of UDP; the mission file reader returns MISSION."""
+    vehicle = FakeVehicle(capabilities=FENCE_AND_RALLY)
+    links: list[VehicleLink] = []
+
+    def open_link(url, tlog, timeout_s=10.0, key=None):
+        link = VehicleLink(transport=LiveTransport(vehicle))
+        link.start()
+        links.append(link)
+        assert link.wait_connected(30.0)
+        return link
+
+    monkeypatch.setattr(headless, "open_link", open_link)
+    # until the YAML/.plan readers fill Mission.fence and Mission.rally
+    monkeypatch.setattr(headless, "load_any_mission", lambda path: MISSION)
+    yield vehicle
+    for link in links:
+        link.stop()
+
+
+def test_headless_upload_sends_all_three_types(fake_vehicle_link, capsys, tmp_path):
+    vehicle = fake_vehicle_link
+    assert main(["upload", str(tmp_path / "fenced.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert vehicle.missions.items and len(vehicle.fence.items) == 9 and len(
+        vehicle.rally.items) == 2
+    assert (f"uploaded fenced: {len(build_plan(MISSION).items)} MAVLink items from "
+            f"{len(ITEMS)} file items; fence: 9 items (1 inclusion polygon, 1 exclusion "
+            "polygon, 1 exclusion circle, return point); rally: 2 points") in out
+
+
+def test_headless_upload_to_a_vehicle_without_fences_says_so(fake_vehicle_link, capsys,
+                                                             tmp_path):
+    vehicle = fake_vehicle_link
+    vehicle.capabilities = R.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    assert main(["upload", str(tmp_path / "fenced.yaml")]) == 0
+    captured = capsys.readouterr()
+    assert vehicle.missions.items and vehicle.fence.items == ()
+    assert "gcs: warning: the vehicle does not support fences" in captured.err
+    assert "uploaded the mission only" in captured.err
+    assert "fence:" not in captured.out
+
+
+def test_headless_download_saves_fence_and_rally(fake_vehicle_link, capsys, tmp_path):
+    assert main(["upload", str(tmp_path / "fenced.yaml")]) == 0
+    out = tmp_path / "back.plan"
+    assert main(["download", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "fence 9 items (1 inclusion polygon, 1 exclusion polygon, 1 exclusion circle, " \
+           "return point), rally 2 points to" in captured.out
+    doc = json.loads(out.read_text())  # QGroundControl's geoFence and rallyPoints
+    assert len(doc["geoFence"]["polygons"]) == 2 and len(doc["geoFence"]["circles"]) == 1
+    assert len(doc["rallyPoints"]["points"]) == 2
+    wpl = tmp_path / "back.waypoints"
+    assert main(["download", "--out", str(wpl)]) == 0
+    assert "QGC WPL files hold no fence or rally points" in capsys.readouterr().err

@@ -1,0 +1,190 @@
+"""VehicleLink uploading and downloading a mission with its fence and rally points to a
+fake ArduCopter (fake time), and to vehicles that lack the capability, send no
+AUTOPILOT_VERSION, refuse the fence or never tell their home."""
+
+from __future__ import annotations
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from autopilot.mission.fence import (
+    FencePolygon,
+    Geofence,
+    RallyPoint,
+    fence_to_mav_items,
+    rally_to_mav_items,
+)
+from autopilot.mission.model import (
+    Home,
+    Land,
+    Mission,
+    Takeoff,
+)
+from gcs.files.mission_plan import build_plan
+from gcs.link.events import LogEvent, TransferEvent
+from gcs.link.vehicle_link import VehicleLink
+from tests.gcs_fake_links import FakeTransport
+from tests.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
+from tests.gcs_fenced_mission import FENCE, MISSION, RALLY_POINTS, key
+
+R = mavlink2
+
+
+class Rig:
+    """A link and a FakeVehicle on one fake clock."""
+
+    def __init__(self, **vehicle_kw) -> None:
+        self.vehicle = FakeVehicle(**vehicle_kw)
+        self.transport = FakeTransport(self.vehicle)
+        self.now = 0.0
+        self.link = VehicleLink(transport=self.transport, clock=lambda: self.now,
+                                wall_clock=lambda: 1.7e9 + self.now)
+        self.events: list = []
+        self.link.subscribe(self.events.append)
+        self.run(0.2)
+
+    def run(self, seconds: float, dt: float = 0.01) -> None:
+        end = self.now + seconds
+        while self.now < end - 1e-9:
+            self.now = round(self.now + dt, 9)
+            self.transport.now = self.now
+            self.vehicle.step(self.now)
+            self.link.step()
+
+    def until(self, predicate, limit_s: float = 20.0) -> None:
+        """Run (fake time) until ``predicate()``; fail after ``limit_s`` of it."""
+        end = self.now + limit_s
+        while not predicate():
+            assert self.now < end, "never happened"
+            self.run(0.01)
+
+    def logs(self) -> list[tuple[str, str]]:
+        return [(e.level, e.text) for e in self.events if isinstance(e, LogEvent)]
+
+    def counts_sent(self) -> list[int]:
+        """mission_type of every MISSION_COUNT the GCS sent."""
+        return [m.mission_type for m in self.transport.sent if m.get_type() == "MISSION_COUNT"]
+
+
+def test_upload_sends_mission_then_fence_then_rally_and_download_reads_them_back():
+    r = Rig(capabilities=FENCE_AND_RALLY)
+    h = r.link.upload_mission(MISSION)
+    r.until(lambda: h.done)
+    assert h.ok, h.error
+    assert r.counts_sent() == [0, 1, 2]  # QGC's order
+    assert r.link.plan is not None and r.link.plan.mission == MISSION
+    home = Home(*r.vehicle.home)
+    assert list(map(key, r.vehicle.fence.items)) == list(map(key, fence_to_mav_items(FENCE, home)))
+    assert list(map(key, r.vehicle.rally.items)) == list(
+        map(key, rally_to_mav_items(RALLY_POINTS, home)))
+    assert h.counts == {"mission": len(build_plan(MISSION).items), "fence": 9, "rally": 2}
+    assert h.notes == []
+    assert ("info", f"mission upload: done ({h.progress[1]} items; fence 9 items; "
+                    "rally 2 points)") in r.logs()
+    kinds = {e.kind for e in r.events if isinstance(e, TransferEvent)}
+    assert {"upload", "fence upload", "rally upload"} <= kinds
+
+    d = r.link.download()
+    r.until(lambda: d.done)
+    assert d.ok, d.error
+    got = d.mission
+    assert got.items == MISSION.items and len(got.rally) == 2
+    for a, b in zip(got.rally, RALLY_POINTS, strict=True):  # degE7 is about 1 cm
+        assert (a.north_m, a.east_m, a.alt_m) == pytest.approx(
+            (b.north_m, b.east_m, b.alt_m), abs=0.02)
+    assert got.fence is not None and len(got.fence.polygons) == 2
+    for a, b in zip(got.fence.polygons, FENCE.polygons, strict=True):
+        assert a.inclusion == b.inclusion
+        for va, vb in zip(a.vertices, b.vertices, strict=True):
+            assert va == pytest.approx(vb, abs=0.02)
+    assert got.fence.circles[0].radius_m == 3.0 and not got.fence.circles[0].inclusion
+    assert [m.mission_type for m in r.transport.sent
+            if m.get_type() == "MISSION_REQUEST_LIST"] == [0, 1, 2]
+    assert d.counts == {"mission": len(d.items), "fence": 9, "rally": 2}
+
+
+def test_vehicle_without_the_capability_gets_the_mission_only():
+    r = Rig(capabilities=R.MAV_PROTOCOL_CAPABILITY_MISSION_INT)  # no FENCE / RALLY bits
+    h = r.link.upload_mission(MISSION)
+    r.until(lambda: h.done)
+    assert h.ok and r.counts_sent() == [0]
+    assert r.vehicle.missions.items and r.vehicle.fence.items == ()
+    assert len(h.notes) == 2
+    assert h.notes[0] == ("the vehicle does not support fences (no "
+                          "MAV_PROTOCOL_CAPABILITY_MISSION_FENCE in its AUTOPILOT_VERSION): "
+                          "uploaded the mission only")
+    assert "rally points" in h.notes[1] and "MISSION_RALLY" in h.notes[1]
+    assert ("warning", f"mission upload: {h.notes[0]}") in r.logs()
+    asked = [c for c in r.vehicle.commands if c.command == R.MAV_CMD_REQUEST_MESSAGE]
+    assert [int(c.param1) for c in asked] == [R.MAVLINK_MSG_ID_AUTOPILOT_VERSION]
+    assert r.link.capabilities == R.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+
+    d = r.link.download()  # downloads the mission; does not ask for fence or rally
+    r.until(lambda: d.done)
+    assert d.ok and d.mission.fence is None and d.mission.rally == ()
+    assert [m.mission_type for m in r.transport.sent
+            if m.get_type() == "MISSION_REQUEST_LIST"] == [0]
+
+
+def test_vehicle_that_sends_no_autopilot_version_gets_the_mission_only():
+    r = Rig()  # ACKs REQUEST_MESSAGE but never sends AUTOPILOT_VERSION
+    h = r.link.upload_mission(MISSION)
+    r.until(lambda: h.done)
+    assert h.ok and r.counts_sent() == [0] and r.link.capabilities is None
+    assert "sent no AUTOPILOT_VERSION" in h.notes[0] and "fence not uploaded" in h.notes[0]
+
+
+def test_a_mission_without_fence_or_rally_clears_the_vehicles_old_ones():
+    # As QGroundControl: the plan replaces all three stores, so an old fence goes.
+    r = Rig(capabilities=FENCE_AND_RALLY)
+    first = r.link.upload_mission(MISSION)
+    r.until(lambda: first.done)
+    assert first.ok and r.vehicle.fence.items and r.vehicle.rally.items
+    h = r.link.upload_mission(Mission("plain", (Takeoff(3.0), Land())))
+    r.until(lambda: h.done)
+    assert h.ok and r.counts_sent()[-3:] == [0, 1, 2] and h.notes == []
+    assert r.vehicle.fence.items == () and r.vehicle.rally.items == ()
+    assert h.counts == {"mission": 3, "fence": 0, "rally": 0}
+
+
+def test_a_plain_mission_to_a_vehicle_without_fences_asks_nothing_more():
+    r = Rig()  # no AUTOPILOT_VERSION at all: nothing to say about an empty fence
+    h = r.link.upload_mission(Mission("plain", (Takeoff(3.0), Land())))
+    r.until(lambda: h.done)
+    assert h.ok and r.counts_sent() == [0] and h.notes == []
+
+
+def test_bad_fence_is_refused_before_anything_is_sent():
+    bad = Geofence(polygons=(FencePolygon(((0.0, 0.0), (0.0, 5.0))),))  # 2 vertices
+    r = Rig(capabilities=FENCE_AND_RALLY)
+    with pytest.raises(ValueError, match="bad fence: polygon 1: needs 3 to 100 vertices"):
+        r.link.upload_mission(Mission("bad fence", (Takeoff(3.0), Land()), fence=bad))
+    with pytest.raises(ValueError, match="rally point 1 is not finite"):
+        r.link.upload_mission(Mission("bad rally", (Takeoff(3.0), Land()),
+                                      rally=(RallyPoint(float("nan"), 0.0, 5.0),)))
+    r.run(0.1)
+    assert r.counts_sent() == [] and r.vehicle.missions.items == () and r.link.plan is None
+
+
+def test_refused_fence_is_an_error_but_the_mission_stays_uploaded():
+    r = Rig(capabilities=FENCE_AND_RALLY)
+    r.vehicle.fence.refuse = R.MAV_MISSION_NO_SPACE
+    h = r.link.upload_mission(MISSION)
+    r.until(lambda: h.done)
+    assert h.error == ("fence upload: vehicle answered MAV_MISSION_NO_SPACE (the mission "
+                       "itself was uploaded)")
+    assert r.link.plan is not None and r.vehicle.missions.items  # the mission went
+    assert r.vehicle.fence.items == () and r.counts_sent() == [0, 1]  # no rally after it
+    assert ("error", f"mission upload: {h.error}") in r.logs()
+    again = r.link.download()  # and the link is free again
+    r.until(lambda: again.done)
+    assert again.ok
+
+
+def test_fence_waits_for_the_vehicles_home_and_fails_clearly_without_it():
+    r = Rig(capabilities=FENCE_AND_RALLY, home=None)
+    h = r.link.upload_mission(MISSION)
+    r.until(lambda: h.done)
+    assert not h.ok and "home position is unknown" in h.error and "fence upload" in h.error
+    assert r.counts_sent() == [0] and r.vehicle.fence.items == ()
+    assert any(c.command == R.MAV_CMD_GET_HOME_POSITION for c in r.vehicle.commands)
