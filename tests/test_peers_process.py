@@ -24,7 +24,7 @@ import pytest
 from autopilot.cli.options import OptionError
 from autopilot.cli.realtime import DEFAULT_MAX_CATCHUP_S
 from autopilot.cli.run_endpoints import endpoints_from_args
-from gcs.launch import stop as stop_process
+from gcs.cli.launch import stop as stop_process
 from tests.raw_gcs import Raw, gcs_heartbeat, ping
 
 ROOT = Path(__file__).resolve().parent.parent
