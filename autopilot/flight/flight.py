@@ -230,6 +230,20 @@ class Flight:
         return quat_to_euler(*self.sensing.nav[6:10])
 
     @property
+    def est_quaternion(self) -> tuple[float, float, float, float]:
+        """Attitude quaternion (w, x, y, z) the controllers fly on."""
+        if self.sensing is None:
+            return self.quaternion
+        return tuple(float(v) for v in self.sensing.nav[6:10])
+
+    @property
+    def est_body_rates_rad_s(self) -> tuple[float, float, float]:
+        """Body rates (rad/s) the controllers fly on: the gyro less the filter's bias."""
+        if self.sensing is None:
+            return self.body_rates_rad_s
+        return self.sensing.body_rates()
+
+    @property
     def sensing_name(self) -> str:
         """"ideal" (the true state) or "realistic" (sensors and the filter)."""
         return "ideal" if self.sensing is None else "realistic"

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from autopilot.estimation.ekf import D_SIZE, X_SIZE, ekf_init
+from autopilot.estimation.ekf import D_SIZE, X_GBIAS, X_SIZE, ekf_init
 from autopilot.estimation.ekf_params import EkfParams, matched_ekf_params, pack_ekf_params
 from autopilot.estimation.output_predictor import NAV_SIZE
 from autopilot.flight.sensed_loop import (
@@ -28,6 +28,7 @@ from sim.sensor_models import (
     SAMPLE_GPS_POS,
     SAMPLE_GPS_VALID,
     SAMPLE_GPS_VEL,
+    SAMPLE_GYRO,
     SAMPLE_SIZE,
     earth_field_ned,
     initial_sensor_state,
@@ -137,6 +138,15 @@ class SensingState:
                 return (row[SAMPLE_GPS_POS:SAMPLE_GPS_POS + 3].copy(),
                         row[SAMPLE_GPS_VEL:SAMPLE_GPS_VEL + 3].copy())
         return None
+
+    def body_rates(self) -> tuple[float, float, float]:
+        """The newest gyro sample less the filter's bias (rad/s)."""
+        k = int(self.counters[K_STEP])
+        if k == 0:
+            return 0.0, 0.0, 0.0
+        g = self.samples[(k - 1) % self.samples.shape[0], SAMPLE_GYRO:SAMPLE_GYRO + 3]
+        b = self.ekf_x[X_GBIAS:X_GBIAS + 3]
+        return float(g[0] - b[0]), float(g[1] - b[1]), float(g[2] - b[2])
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The output predictor's (position NED m, velocity NED m/s, quaternion) now."""

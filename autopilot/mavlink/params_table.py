@@ -29,7 +29,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.control import registry
 from autopilot.control.gains import ControlSettings, Gains
 from autopilot.control.layout import CHANNELS
-from autopilot.mavlink import params_ardupilot, params_battery, params_shaping
+from autopilot.mavlink import params_ardupilot, params_battery, params_shaping, params_sim
 from autopilot.mavlink.param_spec import ParamSpec
 from autopilot.mavlink.params_fence import apply_fence_param, fence_param_specs
 from autopilot.vehicle.vehicle import Vehicle, VehicleSettings
@@ -52,6 +52,8 @@ SETTING_PARAMS: Mapping[str, tuple[str, float]] = {
     "DISARM_DELAY": ("disarm_delay_s", 1.0),
     "GUID_TIMEOUT": ("target_timeout_s", 1.0),
     "ARMING_CHECK": ("arming_check", 1.0),
+    "FS_EKF_THRESH": ("fs_ekf_thresh", 1.0),
+    "FS_EKF_ACTION": ("fs_ekf_action", 1.0),
 }
 WIND_SPEED = "SIM_WIND_SPD"
 WIND_DIR = "SIM_WIND_DIR"
@@ -114,6 +116,10 @@ def param_specs(gains: Mapping[str, Gains], controller: str,
                 "guided target age (link s) after which the vehicle holds position"),
         setting("ARMING_CHECK", INT32, 0, 2**24 - 1,
                 "pre-arm checks: 0 none, any other value all (ArduPilot's bitmask)"),
+        setting("FS_EKF_THRESH", REAL32, 0.0, 1.0,
+                "EKF failsafe variance threshold (0 off; realistic sensing)"),
+        setting("FS_EKF_ACTION", INT8, 0, 3,
+                "EKF failsafe action: 0 report only, 1/2/3 land"),
         ParamSpec(WIND_SPEED, REAL32, float(f"{wind_m_s:.6g}"), 0.0, max(40.0, wind_m_s),
                   "simulated mean wind speed, m/s (gusts 30 %)"),
         ParamSpec(WIND_DIR, REAL32, float(f"{wind_from_deg % 360.0:.6g}"), 0.0, 360.0,
@@ -121,7 +127,7 @@ def param_specs(gains: Mapping[str, Gains], controller: str,
     ]
     specs += fence_param_specs()
     specs += (params_shaping.specs(control) + params_battery.specs(s.battery)
-              + params_ardupilot.specs(sysid))
+              + params_ardupilot.specs(sysid) + params_sim.specs())
     return tuple(specs)
 
 
@@ -156,7 +162,7 @@ def apply_param(vehicle: Vehicle, name: str, value: float, values: Mapping[str, 
     if apply_fence_param(vehicle, name, value):
         return
     if any(m.apply(vehicle, name, value)
-           for m in (params_shaping, params_battery, params_ardupilot)):
+           for m in (params_shaping, params_battery, params_ardupilot, params_sim)):
         return
     raise ValueError(f"unknown parameter {name}")
 

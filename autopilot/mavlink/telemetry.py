@@ -36,9 +36,11 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.flight.filter_health import filter_health
 from autopilot.mavlink.battery import BATTERY_CELLS, Battery
 from autopilot.mavlink.extra_messages import ProtocolVersionMessage
 from autopilot.mavlink.mission_bridge import MissionBridge
+from autopilot.mavlink.sensor_messages import gps_raw_int_sensed
 from autopilot.mavlink.vehicle_identity import (
     CAPABILITIES,
     CONTROL_BITS,
@@ -186,22 +188,22 @@ class Telemetry:
 
     def attitude(self) -> Message:
         f = self.vehicle.flight
-        roll, pitch, yaw = f.euler_rad
-        p, q, r = f.body_rates_rad_s
+        roll, pitch, yaw = f.est_euler_rad
+        p, q, r = f.est_body_rates_rad_s
         return self.mav.attitude_encode(self.time_boot_ms, roll, pitch, yaw, p, q, r)
 
     def attitude_quaternion(self) -> Message:
         f = self.vehicle.flight
-        w, x, y, z = f.quaternion
-        p, q, r = f.body_rates_rad_s
+        w, x, y, z = f.est_quaternion
+        p, q, r = f.est_body_rates_rad_s
         return self.mav.attitude_quaternion_encode(self.time_boot_ms, w, x, y, z, p, q, r)
 
     def local_position_ned(self) -> Message | None:
         if not self.vehicle.ready:
             return None  # as ArduPilot: no local position before the EKF has its origin
         f = self.vehicle.flight
-        x, y, z = f.pos_ned.tolist()
-        vx, vy, vz = f.vel_ned.tolist()
+        x, y, z = f.est_pos_ned.tolist()
+        vx, vy, vz = f.est_vel_ned.tolist()
         return self.mav.local_position_ned_encode(self.time_boot_ms, x, y, z, vx, vy, vz)
 
     def _global(self) -> tuple[int, int, int, int]:
@@ -209,7 +211,7 @@ class Telemetry:
 
         Kept for the last position and home (GPS_RAW_INT's slots are GLOBAL_POSITION_INT's
         too): the geodesy is the dearest part of either message."""
-        n, e, d = self.vehicle.flight.pos_ned.tolist()
+        n, e, d = self.vehicle.flight.est_pos_ned.tolist()
         key = (n, e, d, self.home)
         if key != self._global_key:
             lat, lon = local_to_global(n, e, self.home)
@@ -221,13 +223,15 @@ class Telemetry:
     def global_position_int(self) -> Message:
         f = self.vehicle.flight
         lat, lon, alt, rel = self._global()
-        vx, vy, vz = f.vel_ned.tolist()
+        vx, vy, vz = f.est_vel_ned.tolist()
         return self.mav.global_position_int_encode(
             self.time_boot_ms, lat, lon, alt, rel, _i16(vx * 100), _i16(vy * 100),
-            _i16(vz * 100), heading_cdeg(f.euler_rad[2]))
+            _i16(vz * 100), heading_cdeg(f.est_euler_rad[2]))
 
     def gps_raw_int(self) -> Message:
         f = self.vehicle.flight
+        if f.sensing is not None:
+            return gps_raw_int_sensed(self.mav, self.time_usec, f.sensing, self.home)
         lat, lon, alt, _rel = self._global()
         vn, ve, _vd = f.vel_ned.tolist()
         speed = math.hypot(vn, ve)
@@ -239,7 +243,7 @@ class Telemetry:
     def vfr_hud(self) -> Message:
         v = self.vehicle
         f = v.flight
-        vel = f.vel_ned
+        vel = f.est_vel_ned
         wind = np.asarray(f.params.environment.wind_ned_m_s, dtype=float)
         air = float(np.linalg.norm((vel - wind)[0:2]))
         ground = float(np.linalg.norm(vel[0:2]))
@@ -247,8 +251,10 @@ class Telemetry:
         if v.flying:
             frac = float(f.last_u[0]) / f.params.limits.thrust_max_n
             throttle = int(round(min(max(frac, 0.0), 1.0) * 100))
-        return self.mav.vfr_hud_encode(air, ground, int(f.heading_deg()) % 360, throttle,
-                                       self.home.alt_m + f.altitude_m, float(-vel[2]))
+        heading = int(math.degrees(f.est_euler_rad[2]) % 360.0) % 360
+        return self.mav.vfr_hud_encode(air, ground, heading, throttle,
+                                       self.home.alt_m - float(f.est_pos_ned[2]),
+                                       float(-vel[2]))
 
     def battery_status(self) -> Message:
         b = self.battery
@@ -307,6 +313,10 @@ class Telemetry:
         if not self.vehicle.ready:
             return self.mav.ekf_status_report_encode(mavlink2.EKF_UNINITIALIZED, 0.0, 0.0,
                                                      0.0, 0.0, 0.0, 0.0)
+        if self.vehicle.flight.sensing is not None:
+            h = filter_health(self.vehicle.flight.sensing)
+            return self.mav.ekf_status_report_encode(h.flags, h.velocity, h.pos_horiz,
+                                                     h.pos_vert, h.compass, 0.0, 0.0)
         vel, pos_h, pos_v, compass = EKF_VARIANCES
         return self.mav.ekf_status_report_encode(EKF_HEALTHY_FLAGS, vel, pos_h, pos_v, compass,
                                                  0.0, 0.0)

@@ -1,0 +1,53 @@
+"""Messages from the sensor models of a realistic flight (I/O-free): GPS_RAW_INT from the
+GPS the filter receives.
+
+GPS_RAW_INT carries the newest fix the filter has been given (taken ``gps_lag_s`` ago):
+3D fix, the model's satellites and accuracies (h_acc, v_acc, vel_acc in mm and mm/s from
+its error spreads; HDOP/VDOP 0.8/1.2 as a clear sky's).  With the GPS off
+(SIM_GPS1_ENABLE 0) it says NO_GPS with no position; on, before its first fix, NO_FIX.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from autopilot.flight.sensing import SensingState
+from autopilot.mission.geo import deg_to_e7, local_to_global
+from autopilot.mission.model import Home
+from sim.sensor_params import (
+    S_GPS_ENABLE,
+    S_GPS_NOISE,
+    S_GPS_SATS,
+    S_GPS_STD_H,
+    S_GPS_STD_V,
+    S_GPS_VEL_NOISE,
+)
+
+UINT16_MAX = 65535
+HDOP_X100, VDOP_X100 = 80, 120
+
+
+def gps_raw_int_sensed(mav: mavlink2.MAVLink, time_usec: int, s: SensingState,
+                       home: Home) -> mavlink2.MAVLink_message:
+    """GPS_RAW_INT of the GPS model (module docstring)."""
+    fix = s.latest_fix()
+    sp = s.sp
+    if fix is None:
+        kind = (mavlink2.GPS_FIX_TYPE_NO_GPS if sp[S_GPS_ENABLE] < 0.5
+                else mavlink2.GPS_FIX_TYPE_NO_FIX)
+        return mav.gps_raw_int_encode(time_usec, kind, 0, 0, 0, UINT16_MAX, UINT16_MAX, 0,
+                                      UINT16_MAX, 0, 0, 0, 0, 0, 0, 0)
+    (n, e, d), (vn, ve, _vd) = fix[0].tolist(), fix[1].tolist()
+    lat, lon = local_to_global(n, e, home)
+    alt_mm = int(round((home.alt_m - d) * 1000.0))
+    speed = math.hypot(vn, ve)
+    cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) % 36000
+    h_acc = int(round(1000.0 * math.hypot(sp[S_GPS_STD_H], sp[S_GPS_NOISE])))
+    v_acc = int(round(1000.0 * math.hypot(sp[S_GPS_STD_V], sp[S_GPS_NOISE])))
+    vel_acc = int(round(1000.0 * sp[S_GPS_VEL_NOISE]))
+    return mav.gps_raw_int_encode(
+        time_usec, mavlink2.GPS_FIX_TYPE_3D_FIX, deg_to_e7(lat), deg_to_e7(lon), alt_mm,
+        HDOP_X100, VDOP_X100, int(round(speed * 100)), cog if speed > 0.05 else UINT16_MAX,
+        int(sp[S_GPS_SATS]), alt_mm, h_acc, v_acc, vel_acc, 0, 0)
