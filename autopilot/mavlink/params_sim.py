@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import math
 
-from autopilot.mavlink.param_spec import INT8, REAL32, ParamSpec
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from autopilot.mavlink.param_spec import ParamSpec
 from autopilot.vehicle.vehicle import Vehicle
 from sim.sensor_params import S_GPS_ENABLE, S_GPS_GLITCH
 
+REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
+INT8 = mavlink2.MAV_PARAM_TYPE_INT8
 M_PER_DEG_LAT = 111_320.0
 """Metres per degree of latitude (and of longitude at the equator)."""
 GLITCH_DEG_MAX = 1.0

@@ -40,7 +40,7 @@ class EkfCheck:
     def update(self, t_s: float, h: FilterHealth, thresh: float) -> str:
         """One look at time ``t_s``: "bad" when the variance turns bad, "cleared" when it
         recovers, "" otherwise (checks run every ``CHECK_PERIOD_S``)."""
-        if t_s < self.next_s:
+        if t_s < self.next_s - 1e-9:          # (a grid of periods, in floating point)
             return ""
         self.next_s = t_s + CHECK_PERIOD_S
         if over_threshold(h, thresh):
