@@ -136,10 +136,14 @@ def ekf_predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarra
     phi = math.exp(-dt_s / tau) if tau > 0 else 0.0
     x[X_GPSERR] *= phi
     x[X_GPSERR + 1] *= phi
-    # transition of the error state, Phi = I + F dt
-    F = np.eye(D_SIZE)
+    # transition of the error state, Phi = I + G: G's non-zeros as (row, col, value)
+    rows = np.empty(40, dtype=np.int64)
+    cols = np.empty(40, dtype=np.int64)
+    vals = np.empty(40)
+    m = 0
     for i in range(3):
-        F[D_POS + i, D_VEL + i] = dt_s
+        rows[m], cols[m], vals[m] = D_POS + i, D_VEL + i, dt_s
+        m += 1
     # d(dv)/dt = -R [f]x dtheta - R dba
     fm = np.array([[0.0, -fz, fy], [fz, 0.0, -fx], [-fy, fx, 0.0]])
     for i in range(3):
@@ -147,32 +151,37 @@ def ekf_predict(x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarra
             acc = 0.0
             for k in range(3):
                 acc += R[i, k] * fm[k, j]
-            F[D_VEL + i, D_ATT + j] = -acc * dt_s
-            F[D_VEL + i, D_ABIAS + j] = -R[i, j] * dt_s
+            rows[m], cols[m], vals[m] = D_VEL + i, D_ATT + j, -acc * dt_s
+            rows[m + 1], cols[m + 1], vals[m + 1] = D_VEL + i, D_ABIAS + j, -R[i, j] * dt_s
+            m += 2
     # d(dtheta)/dt = -[w]x dtheta - dbg
-    F[D_ATT, D_ATT + 1], F[D_ATT, D_ATT + 2] = wz * dt_s, -wy * dt_s
-    F[D_ATT + 1, D_ATT], F[D_ATT + 1, D_ATT + 2] = -wz * dt_s, wx * dt_s
-    F[D_ATT + 2, D_ATT], F[D_ATT + 2, D_ATT + 1] = wy * dt_s, -wx * dt_s
+    for r_, c_, v_ in ((D_ATT, D_ATT + 1, wz * dt_s), (D_ATT, D_ATT + 2, -wy * dt_s),
+                       (D_ATT + 1, D_ATT, -wz * dt_s), (D_ATT + 1, D_ATT + 2, wx * dt_s),
+                       (D_ATT + 2, D_ATT, wy * dt_s), (D_ATT + 2, D_ATT + 1, -wx * dt_s)):
+        rows[m], cols[m], vals[m] = r_, c_, v_
+        m += 1
     for i in range(3):
-        F[D_ATT + i, D_GBIAS + i] = -dt_s
-    F[D_GPSERR, D_GPSERR] = F[D_GPSERR + 1, D_GPSERR + 1] = phi
-    # P <- F P F^T + Q
-    FP = np.zeros((D_SIZE, D_SIZE))
-    for i in range(D_SIZE):
-        for k in range(D_SIZE):
-            f = F[i, k]
-            if f != 0.0:
-                for j in range(D_SIZE):
-                    FP[i, j] += f * P[k, j]
+        rows[m], cols[m], vals[m] = D_ATT + i, D_GBIAS + i, -dt_s
+        m += 1
+    for i in range(2):
+        rows[m], cols[m], vals[m] = D_GPSERR + i, D_GPSERR + i, phi - 1.0
+        m += 1
+    # P <- (I + G) P (I + G)^T + Q = P + A + A^T + A G^T, with A = G P
+    A = np.zeros((D_SIZE, D_SIZE))
+    for e in range(m):
+        r_, c_, v_ = rows[e], cols[e], vals[e]
+        for j in range(D_SIZE):
+            A[r_, j] += v_ * P[c_, j]
+    AG = np.zeros((D_SIZE, D_SIZE))
+    for e in range(m):
+        r_, c_, v_ = rows[e], cols[e], vals[e]
+        for i in range(D_SIZE):
+            AG[i, r_] += A[i, c_] * v_
     for i in range(D_SIZE):
         for j in range(i, D_SIZE):
-            acc = 0.0
-            for k in range(D_SIZE):
-                f = F[j, k]
-                if f != 0.0:
-                    acc += FP[i, k] * f
-            P[i, j] = acc
-            P[j, i] = acc
+            v_ = P[i, j] + A[i, j] + A[j, i] + AG[i, j]
+            P[i, j] = v_
+            P[j, i] = v_
     va = (ep[E_ACC_NOISE] * dt_s) ** 2
     vg = (ep[E_GYRO_NOISE] * dt_s) ** 2
     for i in range(3):

@@ -49,7 +49,9 @@ def predictor_step(nav: np.ndarray, ring: np.ndarray, k: int, sample: np.ndarray
                    tau_s: float) -> None:
     """Period ``k``: integrate ``sample``'s IMU into ``nav`` and remember it in ``ring``
     (``lag`` rows); if ``filter_running``, ``x_ekf`` is the filter at period
-    ``k - lag``, which the output of that period (the ring's oldest row) is pulled to."""
+    ``k - lag``, which the output of that period (the ring's oldest row) is pulled to:
+    position and velocity of the output and of the whole ring, attitude of the output
+    only (EKF2 does the same)."""
     lag = ring.shape[0]
     strapdown(nav, sample[SAMPLE_GYRO] - x_ekf[X_GBIAS],
               sample[SAMPLE_GYRO + 1] - x_ekf[X_GBIAS + 1],
@@ -66,12 +68,11 @@ def predictor_step(nav: np.ndarray, ring: np.ndarray, k: int, sample: np.ndarray
             dp[i] = gain * (x_ekf[X_POS + i] - old[X_POS + i])
         rx, ry, rz = rotation_between(old[X_QUAT:X_QUAT + 4], x_ekf[X_QUAT:X_QUAT + 4])
         rx, ry, rz = gain * rx, gain * ry, gain * rz
-        for j in range(lag):
+        for j in range(lag):          # position and velocity: the whole ring (as EKF2)
             if j == slot:
                 continue
             for i in range(6):
                 ring[j, X_POS + i] += dp[i]
-            quat_mul_rotvec(ring[j, X_QUAT:X_QUAT + 4], rx, ry, rz)
         for i in range(6):
             nav[X_POS + i] += dp[i]
         quat_mul_rotvec(nav[X_QUAT:X_QUAT + 4], rx, ry, rz)
