@@ -118,3 +118,13 @@ def test_a_gps_glitch_parameter_is_gated_out():
         worst = max(worst, float(np.linalg.norm(v.flight.est_pos_ned - v.flight.pos_ned)))
     assert worst < 1.0
     assert np.linalg.norm((v.flight.pos_ned - start)[0:2]) < 1.0
+
+
+def test_arming_without_a_gps_is_refused_as_arducopter_says_it():
+    v = Vehicle(Flight(plant="full", controller="pid", sensors=SensorParams()), HOME)
+    apply_param(v, "SIM_GPS1_ENABLE", 0.0, {})
+    assert v.set_mode(Mode.GUIDED, 0.0).ok
+    out = v.arm(0.0)
+    assert not out.ok and "PreArm: Need Position Estimate" in out.text
+    apply_param(v, "SIM_GPS1_ENABLE", 1.0, {})
+    assert v.arm(0.0).ok

@@ -3,7 +3,8 @@
 The vehicle must be ready (its flight kernels loaded) and its state finite, even when
 forced.  Otherwise the mode must be armable (not
 RTL or LAND; AUTO needs a mission), and with ``arming_check`` non-zero the vehicle must
-be on the ground, still and level, and inside an enabled fence.  ``arming_check`` 0
+be on the ground, still and level, inside an enabled fence and, with realistic sensing,
+have a GPS (without one the filter has no position).  ``arming_check`` 0
 (ArduPilot's ARMING_CHECK 0) skips the state checks; the mode checks stay.
 """
 
@@ -15,6 +16,7 @@ import numpy as np
 
 from autopilot.flight.flight import Flight
 from autopilot.vehicle.modes import UNARMABLE_MODES, Mode
+from sim.sensor_params import S_GPS_ENABLE
 
 ARM_MAX_ALT_M = 0.1
 ARM_MAX_SPEED_M_S = 0.2
@@ -55,4 +57,6 @@ def prearm_failure(flight: Flight, mode: Mode, flying: bool, no_plan: str,
         return "vehicle is not level"
     if outside_fence:
         return "vehicle outside fence"
+    if flight.sensing is not None and flight.sensing.sp[S_GPS_ENABLE] < 0.5:
+        return "Need Position Estimate"  # ArduCopter's text: no GPS, no position
     return ""
