@@ -35,7 +35,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from autopilot.mission.codec import mission_to_mav_items  # noqa: E402
-from autopilot.mission.model import Home, Mission, Takeoff, Waypoint  # noqa: E402
+from autopilot.mission.items.takeoff import Takeoff  # noqa: E402
+from autopilot.mission.items.waypoint import Waypoint  # noqa: E402
+from autopilot.mission.model import Home, Mission  # noqa: E402
 from gcs.launch import stop  # noqa: E402
 
 LOCAL_POSITION_NED_ID = 32

@@ -17,11 +17,14 @@ from pathlib import Path
 
 from autopilot.files import write_atomic
 from autopilot.link.signing_key import SigningKeyError, load_signing_key
+from autopilot.mission.file_error import MissionFileError
 from autopilot.mission.fleet_file import is_fleet_file
 from autopilot.mission.flight_time import default_time_limit
-from autopilot.mission.interchange import load_any_mission, write_plan, write_wpl
+from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Mission
-from autopilot.mission.yaml_file import MissionFileError, dump_mission
+from autopilot.mission.plan_file import write_plan
+from autopilot.mission.wpl_file import write_wpl
+from autopilot.mission.yaml_dump import dump_mission
 from gcs.controller import parse_choice
 from gcs.fleet import FleetLink
 from gcs.flight_log import FlightTrack, flight_metrics, load_tlog_track

@@ -21,11 +21,11 @@ import sys
 import time
 from pathlib import Path
 
+from autopilot.mission.file_error import MissionFileError
 from autopilot.mission.fleet_file import Fleet, FleetEntry, load_fleet
 from autopilot.mission.flight_time import default_time_limit
 from autopilot.mission.geo import local_to_global
 from autopilot.mission.model import Home
-from autopilot.mission.yaml_file import MissionFileError
 from gcs.commands import CommandHandle
 from gcs.controller import parse_choice
 from gcs.flight_log import load_tlog_track

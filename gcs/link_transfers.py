@@ -34,18 +34,15 @@ from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.mission.codec import MissionCodecError, mav_items_to_mission
+from autopilot.mission.areas import FenceError, Geofence, RallyPoint, check_fence, check_rally
+from autopilot.mission.codec import mav_items_to_mission
 from autopilot.mission.fence import (
-    FenceError,
-    Geofence,
-    RallyPoint,
-    check_fence,
-    check_rally,
     fence_from_mav_items,
     fence_to_mav_items,
     rally_from_mav_items,
     rally_to_mav_items,
 )
+from autopilot.mission.mav_frames import MissionCodecError
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.mission.wire import FENCE, MISSION, RALLY

@@ -21,38 +21,33 @@ x/y/z mean metres from the vehicle's home whatever its home coordinates are.
 from __future__ import annotations
 
 import math
-import re
-from dataclasses import dataclass, fields, is_dataclass, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.mission.codec import CMD_NAV_LOITER_TIME, mission_to_mav_items
-from autopilot.mission.fence import Geofence
-from autopilot.mission.lissajous import LissajousCurve, lissajous_curve
+from autopilot.mission.areas import Geofence
+from autopilot.mission.codec import mission_to_mav_items
+from autopilot.mission.items.change_speed import ChangeSpeed
+from autopilot.mission.items.command import Command
+from autopilot.mission.items.condition_yaw import ConditionYaw
+from autopilot.mission.items.delay import Delay
+from autopilot.mission.items.jump import Jump
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.land_start import LandStart
+from autopilot.mission.items.lissajous import Lissajous, lissajous_curve
+from autopilot.mission.items.loiter_turns import LoiterTurns
+from autopilot.mission.items.loiter_unlimited import LoiterUnlimited
+from autopilot.mission.items.registry import plan_row
+from autopilot.mission.items.roi import SetRoi
+from autopilot.mission.items.roi_none import RoiNone
+from autopilot.mission.items.rtl import ReturnToLaunch
+from autopilot.mission.items.spline_waypoint import SplineWaypoint
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import CMD_NAV_LOITER_TIME, Waypoint
+from autopilot.mission.lissajous import LissajousCurve
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import (
-    ChangeSpeed,
-    Command,
-    ConditionYaw,
-    Delay,
-    Home,
-    Jump,
-    Land,
-    LandStart,
-    Lissajous,
-    LoiterTurns,
-    LoiterUnlimited,
-    Mission,
-    MissionItem,
-    ReturnToLaunch,
-    RoiNone,
-    SetRoi,
-    SplineWaypoint,
-    Takeoff,
-    Waypoint,
-)
+from autopilot.mission.model import Home, Mission, MissionItem
 
 HOLD_MARGIN_S = 30.0
 RTL_ALT_M = 5.0
@@ -187,7 +182,7 @@ DEFAULT_CIRCLE_RADIUS_M = 10.0
 KNOWN_ITEMS = (Takeoff, Waypoint, Lissajous, Land, ReturnToLaunch, Delay, ChangeSpeed,
                LoiterUnlimited, LoiterTurns, SplineWaypoint, ConditionYaw, SetRoi, RoiNone,
                Jump, LandStart, Command)
-"""Item classes this module knows; others are shown by class name (``item_summary``)."""
+"""Item classes this module knows; ``planned_path`` draws others by their position."""
 
 
 def _loiter_circle(path: list[tuple[float, float, float]], item: LoiterTurns,
@@ -220,132 +215,11 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _num(v: Any) -> str:
-    return f"{v:g}" if _is_number(v) else "-"
-
-
-def kind_name(item: Any) -> str:
-    """'loiter_turns' for LoiterTurns: a class's snake-case name."""
-    return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", type(item).__name__).lower()
-
-
-PAYLOAD_KINDS = {183: "servo", 184: "servo", 181: "relay", 182: "relay", 203: "camera",
-                 206: "camera", 2000: "camera", 2001: "camera", 2500: "camera",
-                 2501: "camera", 205: "gimbal", 1000: "gimbal", 211: "gripper"}
-"""Short kind names of payload commands (MAV_CMD ids) in the mission table."""
-
-
-def command_detail(command: int, p: tuple[float, ...]) -> str:
-    """A payload command in words: 'servo 9 = 1900 us', 'camera every 5 m', ..."""
-    if command == 183:
-        return f"servo {p[0]:g} = {p[1]:g} us"
-    if command == 184:
-        return f"servo {p[0]:g} = {p[1]:g} us x{p[2]:g}, every {p[3]:g} s"
-    if command == 181:
-        return f"relay {p[0]:g} {'on' if p[1] else 'off'}"
-    if command == 182:
-        return f"relay {p[0]:g} toggled x{p[1]:g}, every {p[2]:g} s"
-    if command == 203:
-        return "camera shutter" if p[4] else "camera control"
-    if command == 206:
-        return f"camera every {p[0]:g} m" if p[0] else "camera distance trigger off"
-    if command == 2000:
-        count = "until stopped" if not p[2] else f"{p[2]:g} images"
-        return f"camera capture, {count}, every {p[1]:g} s"
-    if command in (2001, 2501):
-        return "camera stop"
-    if command == 2500:
-        return "video start"
-    if command == 205:
-        return f"gimbal pitch {p[0]:g}, roll {p[1]:g}, yaw {p[2]:g} deg"
-    if command == 1000:
-        return f"gimbal pitch {p[0]:g}, yaw {p[1]:g} deg"
-    if command == 211:
-        return f"gripper {p[0]:g} {'grab' if p[1] else 'release'}"
-    shown = ", ".join(f"{v:g}" for v in p if _is_number(v))
-    return f"{_command_name(command)} ({shown})"
-
-
-def _command_name(command: int) -> str:
-    entry = mavlink2.enums["MAV_CMD"].get(command)
-    return entry.name.removeprefix("MAV_CMD_") if entry else f"MAV_CMD {command}"
-
-
-def _yaw_detail(item: ConditionYaw) -> str:
-    if item.relative:
-        turn = " ccw" if item.direction < 0 else " cw" if item.direction > 0 else ""
-        text = f"yaw by {item.angle_deg:g} deg{turn}"
-    else:
-        text = f"yaw to {item.angle_deg:g} deg"
-    return text + (f" at {item.rate_deg_s:g} deg/s" if item.rate_deg_s else "")
-
-
-def _fields_text(item: Any) -> str:
-    """'name value, ...' of a dataclass item's fields (positions left out: own columns)."""
-    if not is_dataclass(item):
-        return ""
-    skip = {"north_m", "east_m", "alt_m"}
-    return ", ".join(f"{f.name} {_num(v) if _is_number(v) else v}" for f in fields(item)
-                     if f.name not in skip and (v := getattr(item, f.name)) is not None)
-
-
 def item_summary(item: MissionItem | Any) -> tuple[str, str, str, str, str]:
-    """(kind, x, y, z, detail) strings for the mission table; an item class this module
-    does not know shows its snake-case class name, its position and a readable detail."""
-    num = _num
-
-    if isinstance(item, Takeoff):
-        return "takeoff", "-", "-", num(item.alt_m), ""
-    if isinstance(item, Waypoint):
-        extra = []
-        if item.hold_s:
-            extra.append(f"hold {item.hold_s:g} s")
-        if item.yaw_deg is not None:
-            extra.append(f"yaw {item.yaw_deg:g}")
-        if item.step:
-            extra.append("step")
-        return "waypoint", num(item.north_m), num(item.east_m), num(item.alt_m), ", ".join(extra)
-    if isinstance(item, Lissajous):
-        detail = (f"{item.ax_m:g}x{item.ay_m:g} m, w {item.wx_rad_s:.4g}/{item.wy_rad_s:.4g}"
-                  f", {item.duration_s:g} s (guided)")
-        return "lissajous", num(item.x0_m), num(item.y0_m), num(item.alt_m), detail
-    if isinstance(item, Land):
-        return "land", num(item.north_m), num(item.east_m), "0", ""
-    if isinstance(item, ReturnToLaunch):
-        return "rtl", "-", "-", "-", ""
-    if isinstance(item, Delay):
-        return "delay", "-", "-", "-", f"{item.seconds:g} s"
-    if isinstance(item, ChangeSpeed):
-        return "change_speed", "-", "-", "-", f"{item.speed_m_s:g} m/s"
-    if isinstance(item, LoiterTurns):
-        radius = (f"{item.radius_m:g} m" if item.radius_m else
-                  f"{DEFAULT_CIRCLE_RADIUS_M:g} m (CIRCLE_RADIUS)")
-        detail = f"{item.turns:g} x {radius}" + ("" if item.clockwise else ", ccw")
-        return "loiter_turns", num(item.north_m), num(item.east_m), num(item.alt_m), detail
-    if isinstance(item, LoiterUnlimited):
-        return ("loiter_unlim", num(item.north_m), num(item.east_m), num(item.alt_m),
-                "until moved on")
-    if isinstance(item, SplineWaypoint):
-        detail = f"hold {item.hold_s:g} s" if item.hold_s else ""
-        return "spline", num(item.north_m), num(item.east_m), num(item.alt_m), detail
-    if isinstance(item, ConditionYaw):
-        return "yaw", "-", "-", "-", _yaw_detail(item)
-    if isinstance(item, SetRoi):
-        return ("roi", num(item.north_m), num(item.east_m), num(item.alt_m),
-                f"ROI at {item.north_m:g}, {item.east_m:g} m, alt {item.alt_m:g} m")
-    if isinstance(item, RoiNone):
-        return "roi_none", "-", "-", "-", "ROI cleared"
-    if isinstance(item, Jump):
-        times = "for ever" if item.repeat < 0 else f"x{item.repeat}"
-        return "jump", "-", "-", "-", f"jump to {item.target + 1} ({times})"
-    if isinstance(item, LandStart):
-        return "land_start", "-", "-", "-", "land start"
-    if isinstance(item, Command):
-        p = tuple(item.params)
-        kind = PAYLOAD_KINDS.get(item.command, "command")
-        return kind, "-", "-", "-", command_detail(item.command, p)
-    xyz = (num(getattr(item, k, None)) for k in ("north_m", "east_m", "alt_m"))
-    return (kind_name(item), *xyz, _fields_text(item))
+    """(kind, x, y, z, detail) strings for the mission table: the item kind's row
+    (``autopilot.mission.items.registry.plan_row``); an item class the registry does not
+    know shows its snake-case class name, its position and a readable detail."""
+    return plan_row(item)
 
 
 def fence_summary(fence: Geofence | None) -> str:

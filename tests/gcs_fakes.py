@@ -15,7 +15,8 @@ from autopilot.control.gains import default_gains
 from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mavlink.param_server import ParamServer, ParamSpec
 from autopilot.mavlink.params_table import param_specs
-from autopilot.mission.fence import FenceError, fence_from_mav_items, rally_from_mav_items
+from autopilot.mission.areas import FenceError
+from autopilot.mission.fence import fence_from_mav_items, rally_from_mav_items
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
 from autopilot.mission.wire import decode_item, item_to_message

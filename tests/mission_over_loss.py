@@ -26,8 +26,11 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.link.transport import UdpLinks
 from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mavlink.streams import DEFAULT_STREAM_HZ, message_id
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import Home, Land, Mission, Takeoff, Waypoint
+from autopilot.mission.model import Home, Mission
 from autopilot.mission.wire import MAX_RETRIES, RETRY_INTERVAL_S
 from gcs.mission_transfer import MissionDownload, MissionUpload
 from tests.gcs_vehicle import Autopilot

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from autopilot.flight.flight import Flight
-from autopilot.mission.fence import (
+from autopilot.mission.areas import (
     BREACH_ALT_MAX,
     BREACH_CIRCLE,
     BREACH_POLYGON,
@@ -223,7 +223,10 @@ def test_rtl_lands_at_home_when_the_rally_point_is_beyond_the_limit():
 
 
 def test_a_mission_rtl_item_flown_in_auto_goes_to_the_rally_point():
-    from autopilot.mission.model import Mission, ReturnToLaunch, Takeoff, Waypoint
+    from autopilot.mission.items.rtl import ReturnToLaunch
+    from autopilot.mission.items.takeoff import Takeoff
+    from autopilot.mission.items.waypoint import Waypoint
+    from autopilot.mission.model import Mission
     from autopilot.vehicle.mission import Plan
 
     v = make()

@@ -10,17 +10,20 @@ from pathlib import Path
 import pymap3d
 import pytest
 
-from autopilot.mission.codec import mission_to_mav_items
-from autopilot.mission.fence import (
+from autopilot.mission.areas import (
     FenceCircle,
     FencePolygon,
     FenceReturnPoint,
     Geofence,
     RallyPoint,
 )
-from autopilot.mission.interchange import load_any_mission, read_plan_areas, write_plan
+from autopilot.mission.codec import mission_to_mav_items
+from autopilot.mission.file_error import MissionFileError
+from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Home
-from autopilot.mission.yaml_file import MissionFileError, dump_mission, load_mission
+from autopilot.mission.plan_file import read_plan_areas, write_plan
+from autopilot.mission.yaml_dump import dump_mission
+from autopilot.mission.yaml_file import load_mission
 
 ROOT = Path(__file__).resolve().parent.parent
 HOME = Home()

@@ -11,11 +11,14 @@ import time
 
 import pytest
 
+from autopilot.mission.areas import FenceCircle, FencePolygon, Geofence, RallyPoint
 from autopilot.mission.codec import mission_to_mav_items
-from autopilot.mission.fence import FenceCircle, FencePolygon, Geofence, RallyPoint
 from autopilot.mission.geo import global_to_local
-from autopilot.mission.interchange import write_plan
-from autopilot.mission.model import Land, Mission, Takeoff, Waypoint
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Mission
+from autopilot.mission.plan_file import write_plan
 from tests.gcs_vehicle import free_udp_port
 from tests.test_interop import HOME, _mavsdk_or_skip, arm_when_ready, start_autopilot, stop
 

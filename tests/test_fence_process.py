@@ -6,15 +6,9 @@ from __future__ import annotations
 
 import math
 
+from autopilot.mission.areas import FenceCircle, FencePolygon, Geofence, RallyPoint
 from autopilot.mission.codec import mission_to_mav_items
-from autopilot.mission.fence import (
-    FenceCircle,
-    FencePolygon,
-    Geofence,
-    RallyPoint,
-    fence_to_mav_items,
-    rally_to_mav_items,
-)
+from autopilot.mission.fence import fence_to_mav_items, rally_to_mav_items
 from autopilot.mission.mav_item import MavItem
 from tests.test_autopilot_process import (  # noqa: F401  (the fixture)
     HOME,

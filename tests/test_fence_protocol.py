@@ -10,7 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mavlink.telemetry import CAPABILITIES
-from autopilot.mission.fence import FenceCircle, FencePolygon, RallyPoint
+from autopilot.mission.areas import FenceCircle, FencePolygon, RallyPoint
 from autopilot.mission.geo import local_to_global
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
@@ -202,7 +202,7 @@ def test_autopilot_version_advertises_fence_and_rally():
 def test_uploads_reach_the_vehicle_and_arming_outside_is_refused_over_mavlink():
     from autopilot.mavlink.commands import RETRY_WINDOW_S
     from autopilot.mavlink.mission_server import item_to_message
-    from autopilot.mission.fence import Geofence as Fence
+    from autopilot.mission.areas import Geofence as Fence
     from autopilot.mission.fence import fence_to_mav_items, rally_to_mav_items
     from tests.test_vehicle_protocol import PEER
     from tests.test_vehicle_protocol import Gcs as ProtoGcs

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from autopilot.mission.file_error import MissionFileError
 from autopilot.mission.fleet_file import is_fleet_file, load_fleet
-from autopilot.mission.yaml_file import MissionFileError
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 

@@ -26,7 +26,10 @@ from pymavlink import mavutil  # noqa: E402
 
 from autopilot.mission.codec import mission_to_mav_items  # noqa: E402
 from autopilot.mission.geo import global_to_local, local_to_global  # noqa: E402
-from autopilot.mission.model import Home, Land, Mission, Takeoff, Waypoint  # noqa: E402
+from autopilot.mission.items.land import Land  # noqa: E402
+from autopilot.mission.items.takeoff import Takeoff  # noqa: E402
+from autopilot.mission.items.waypoint import Waypoint  # noqa: E402
+from autopilot.mission.model import Home, Mission  # noqa: E402
 from gcs.launch import stop as stop_process  # noqa: E402
 from tests.gcs_vehicle import free_port_range, free_udp_port  # noqa: E402
 

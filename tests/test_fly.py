@@ -47,7 +47,10 @@ def test_paper_missions_complete_in_3_m_s_wind(name, plant, controller):
 
 
 def test_step_option_flies_the_raw_setpoints():
-    from autopilot.mission.model import Land, Mission, Takeoff, Waypoint
+    from autopilot.mission.items.land import Land
+    from autopilot.mission.items.takeoff import Takeoff
+    from autopilot.mission.items.waypoint import Waypoint
+    from autopilot.mission.model import Mission
 
     m = Mission("steps", (Takeoff(5.0), Waypoint(5.0, 5.0, 5.0, step=True), Land()))
     rec = fly_mission(m, Flight())

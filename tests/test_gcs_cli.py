@@ -12,7 +12,9 @@ from pathlib import Path
 import pytest
 
 from autopilot.mission.interchange import load_any_mission
-from autopilot.mission.model import Land, Takeoff, Waypoint
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
 from gcs.cli import main
 from tests.gcs_vehicle import ROOT, Autopilot, autopilot_available, free_udp_port
 

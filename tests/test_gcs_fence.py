@@ -12,30 +12,26 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from textual.widgets import DataTable, Label
 
-from autopilot.mission.fence import (
+from autopilot.mission.areas import (
     FenceCircle,
     FencePolygon,
     FenceReturnPoint,
     Geofence,
     RallyPoint,
-    fence_to_mav_items,
-    rally_to_mav_items,
 )
+from autopilot.mission.fence import fence_to_mav_items, rally_to_mav_items
+from autopilot.mission.items.command import Command
+from autopilot.mission.items.condition_yaw import ConditionYaw
+from autopilot.mission.items.jump import Jump
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.land_start import LandStart
+from autopilot.mission.items.loiter_turns import LoiterTurns
+from autopilot.mission.items.roi import SetRoi
+from autopilot.mission.items.spline_waypoint import SplineWaypoint
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import (
-    Command,
-    ConditionYaw,
-    Home,
-    Jump,
-    Land,
-    LandStart,
-    LoiterTurns,
-    Mission,
-    SetRoi,
-    SplineWaypoint,
-    Takeoff,
-    Waypoint,
-)
+from autopilot.mission.model import Home, Mission
 from gcs import headless
 from gcs.app import GcsApp
 from gcs.cli import main
@@ -487,7 +483,7 @@ async def test_fenced_plan_file_selected_shown_and_uploaded_with_u(tmp_path):
     """A .plan with a geofence and rally points, picked in the panel: shown on the panel
     and the plot, and `u` uploads mission, fence and rally to a vehicle that takes them."""
     from autopilot.mission.codec import mission_to_mav_items
-    from autopilot.mission.interchange import write_plan
+    from autopilot.mission.plan_file import write_plan
 
     mission = Mission("fenced", tuple(i for i in ITEMS if not isinstance(i, Jump)),
                       fence=FENCE, rally=RALLY_POINTS)

@@ -10,7 +10,10 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mission.interchange import load_any_mission
-from autopilot.mission.model import Lissajous, Mission, Takeoff, Waypoint
+from autopilot.mission.items.lissajous import Lissajous
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Mission
 from gcs.events import LogEvent, ParamEvent, PlanEvent, SnapshotEvent, TransferEvent
 from gcs.flight_log import flight_metrics, track_from_messages
 from gcs.guided import ClockEstimate

@@ -12,23 +12,18 @@ import pymap3d
 import pytest
 
 from autopilot.mission.codec import is_home_item, mission_to_mav_items
-from autopilot.mission.interchange import (
-    load_any_mission,
-    read_plan,
-    read_wpl,
-    write_plan,
-    write_wpl,
-)
-from autopilot.mission.model import (
-    ChangeSpeed,
-    Delay,
-    Home,
-    Land,
-    ReturnToLaunch,
-    Takeoff,
-    Waypoint,
-)
-from autopilot.mission.yaml_file import MissionFileError, load_mission
+from autopilot.mission.file_error import MissionFileError
+from autopilot.mission.interchange import load_any_mission
+from autopilot.mission.items.change_speed import ChangeSpeed
+from autopilot.mission.items.delay import Delay
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.rtl import ReturnToLaunch
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Home
+from autopilot.mission.plan_file import read_plan, write_plan
+from autopilot.mission.wpl_file import read_wpl, write_wpl
+from autopilot.mission.yaml_file import load_mission
 from tests.test_mission_codec import (
     ALL_ITEMS,
     HOME,

@@ -23,8 +23,8 @@ import pytest
 
 from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.geo import global_to_local, local_to_global
-from autopilot.mission.interchange import write_wpl
 from autopilot.mission.model import Home
+from autopilot.mission.wpl_file import write_wpl
 from autopilot.mission.yaml_file import load_mission
 from gcs.launch import stop as stop_process
 from tests.gcs_vehicle import free_udp_port

@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.mission.codec import lissajous_point
-from autopilot.mission.lissajous import lissajous_curve
-from autopilot.mission.model import Lissajous, Mission, Takeoff, Waypoint
+from autopilot.mission.items.lissajous import Lissajous, lissajous_curve, lissajous_point
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Mission
 
 ITEM = Lissajous(ax_m=3.0, ay_m=2.0, wx_rad_s=0.3, wy_rad_s=0.6, alt_m=4.0, duration_s=20.0,
                  x0_m=1.0, y0_m=-0.5, px_rad=0.2, py_rad=-0.1, yaw_deg=30.0)

@@ -11,27 +11,22 @@ import pymap3d
 import pytest
 
 from autopilot.mission.codec import (
-    INT32_MAX,
-    MissionCodecError,
     home_item,
     is_home_item,
     mav_items_to_mission,
     mission_to_mav_items,
-    sample_lissajous,
 )
 from autopilot.mission.geo import deg_to_e7, e7_to_deg
+from autopilot.mission.items.change_speed import ChangeSpeed
+from autopilot.mission.items.delay import Delay
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.lissajous import Lissajous, sample_lissajous
+from autopilot.mission.items.rtl import ReturnToLaunch
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.mav_frames import INT32_MAX, MissionCodecError
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import (
-    ChangeSpeed,
-    Delay,
-    Home,
-    Land,
-    Lissajous,
-    Mission,
-    ReturnToLaunch,
-    Takeoff,
-    Waypoint,
-)
+from autopilot.mission.model import Home, Mission
 from autopilot.mission.yaml_file import load_mission
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"

@@ -16,41 +16,36 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.mavlink.mission_bridge import decode_plan
 from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mission.codec import (
-    MissionCodecError,
     decode_mav_items,
     home_item,
     mav_items_to_mission,
     mission_to_mav_items,
 )
+from autopilot.mission.file_error import MissionFileError
 from autopilot.mission.geo import deg_to_e7, local_to_global
-from autopilot.mission.interchange import (
-    load_any_mission,
-    read_plan,
-    read_wpl,
-    write_plan,
-    write_wpl,
-)
+from autopilot.mission.interchange import load_any_mission
+from autopilot.mission.items.change_speed import ChangeSpeed
+from autopilot.mission.items.command import PAYLOAD_COMMANDS, Command
+from autopilot.mission.items.condition_yaw import ConditionYaw
+from autopilot.mission.items.jump import Jump
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.land_start import LandStart
+from autopilot.mission.items.loiter_turns import LoiterTurns
+from autopilot.mission.items.loiter_unlimited import LoiterUnlimited
+from autopilot.mission.items.roi import SetRoi
+from autopilot.mission.items.roi_none import RoiNone
+from autopilot.mission.items.spline_waypoint import SplineWaypoint
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.mav_frames import MissionCodecError
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import (
-    ChangeSpeed,
-    Command,
-    ConditionYaw,
-    Home,
-    Jump,
-    Land,
-    LandStart,
-    LoiterTurns,
-    LoiterUnlimited,
-    Mission,
-    RoiNone,
-    SetRoi,
-    SplineWaypoint,
-    Takeoff,
-    Waypoint,
-)
-from autopilot.mission.wire import PAYLOAD_COMMANDS, check_item
-from autopilot.mission.yaml_file import MissionFileError, dump_mission, parse_mission
-from autopilot.mission.yaml_file import _yaml as yaml_reader
+from autopilot.mission.model import Home, Mission
+from autopilot.mission.plan_file import read_plan, write_plan
+from autopilot.mission.wire import check_item
+from autopilot.mission.wpl_file import read_wpl, write_wpl
+from autopilot.mission.yaml_dump import dump_mission
+from autopilot.mission.yaml_file import parse_mission
+from autopilot.mission.yaml_text import parse_yaml_text
 from tests.test_mission_server import Gcs, ack
 
 M = mavlink2
@@ -265,14 +260,14 @@ def test_yaml_round_trip_of_the_new_item_kinds():
                  "jump", "land_start", "command", "loiter_unlimited"):
         assert f"- {kind}:" in text
     assert "jump: {item: 4, repeat: 2}" in text
-    back = parse_mission(yaml_reader().load(text), "m.yaml")
+    back = parse_mission(parse_yaml_text(text, "m.yaml"), "m.yaml")
     assert back == MISSION
 
 
 def yaml_error(items: str) -> MissionFileError:
     text = f"name: t\nitems:\n  - takeoff: {{z: 3}}\n{items}"
     with pytest.raises(MissionFileError) as info:
-        parse_mission(yaml_reader().load(text), "m.yaml")
+        parse_mission(parse_yaml_text(text, "m.yaml"), "m.yaml")
     return info.value
 
 

@@ -19,24 +19,21 @@ from autopilot.flight.flight import Flight
 from autopilot.flight.fly import FlightRecord, fly_mission
 from autopilot.flight.navigator import Navigator
 from autopilot.mission.codec import home_item
+from autopilot.mission.items.command import Command
+from autopilot.mission.items.condition_yaw import ConditionYaw
+from autopilot.mission.items.delay import Delay
+from autopilot.mission.items.jump import Jump
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.land_start import LandStart
+from autopilot.mission.items.loiter_turns import LoiterTurns
+from autopilot.mission.items.loiter_unlimited import LoiterUnlimited
+from autopilot.mission.items.roi import SetRoi
+from autopilot.mission.items.roi_none import RoiNone
+from autopilot.mission.items.spline_waypoint import SplineWaypoint
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import (
-    Command,
-    ConditionYaw,
-    Delay,
-    Home,
-    Jump,
-    Land,
-    LandStart,
-    LoiterTurns,
-    LoiterUnlimited,
-    Mission,
-    RoiNone,
-    SetRoi,
-    SplineWaypoint,
-    Takeoff,
-    Waypoint,
-)
+from autopilot.mission.model import Home, Mission
 from autopilot.vehicle.mission import Plan
 from autopilot.vehicle.vehicle import MissionState, Mode, Vehicle
 from tests.test_mission_commands import at, cmd

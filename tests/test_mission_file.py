@@ -7,19 +7,18 @@ from pathlib import Path
 
 import pytest
 
+from autopilot.mission.file_error import MissionFileError
 from autopilot.mission.fleet_file import is_fleet_file
-from autopilot.mission.model import (
-    ChangeSpeed,
-    Delay,
-    Home,
-    Land,
-    Lissajous,
-    Mission,
-    ReturnToLaunch,
-    Takeoff,
-    Waypoint,
-)
-from autopilot.mission.yaml_file import MissionFileError, dump_mission, load_mission, parse_mission
+from autopilot.mission.items.change_speed import ChangeSpeed
+from autopilot.mission.items.delay import Delay
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.lissajous import Lissajous
+from autopilot.mission.items.rtl import ReturnToLaunch
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Home, Mission
+from autopilot.mission.yaml_dump import dump_mission
+from autopilot.mission.yaml_file import load_mission, parse_mission
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 HOME = Home(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
@@ -368,7 +367,7 @@ def test_dump_keeps_the_shipped_layout() -> None:
 
 
 def test_save_mission_is_atomic(tmp_path: Path) -> None:
-    from autopilot.mission.yaml_file import save_mission
+    from autopilot.mission.yaml_dump import save_mission
 
     path = tmp_path / "m.yaml"
     path.write_text("old\n")

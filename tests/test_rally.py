@@ -12,8 +12,11 @@ from autopilot.cli.fly import main as fly_main
 from autopilot.flight.closed_loop import LOG_POS
 from autopilot.flight.flight import Flight
 from autopilot.flight.fly import fly_mission
-from autopilot.mission.fence import FencePolygon, Geofence, RallyPoint, RallySettings
-from autopilot.mission.model import Mission, ReturnToLaunch, Takeoff, Waypoint
+from autopilot.mission.areas import FencePolygon, Geofence, RallyPoint, RallySettings
+from autopilot.mission.items.rtl import ReturnToLaunch
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Mission
 
 
 def out_and_back(rally: tuple[RallyPoint, ...], fence: Geofence | None = None) -> Mission:

@@ -30,7 +30,8 @@ from autopilot.mission.codec import mav_items_to_mission, mission_to_mav_items
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.mission.wire import MAX_RETRIES, RETRY_INTERVAL_S, decode_item
-from autopilot.mission.yaml_file import dump_mission, load_mission
+from autopilot.mission.yaml_dump import dump_mission
+from autopilot.mission.yaml_file import load_mission
 from gcs.events import SnapshotEvent
 from gcs.link import VehicleLink
 from tests.gcs_vehicle import Autopilot

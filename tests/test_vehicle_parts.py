@@ -7,7 +7,8 @@ import itertools
 import pytest
 
 from autopilot.flight.flight import Flight
-from autopilot.mission.model import Land, ReturnToLaunch
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.rtl import ReturnToLaunch
 from autopilot.vehicle.failsafes import Failsafes, Watch
 from autopilot.vehicle.modes import HOLD_MODES, MISSION_MODES, UNARMABLE_MODES, Mode, entry
 from autopilot.vehicle.prearm import prearm_failure

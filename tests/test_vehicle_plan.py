@@ -10,14 +10,14 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.flight.flight import Flight
 from autopilot.flight.navigator import Navigator
 from autopilot.mavlink.mission_bridge import MissionBridge, SeqMap, decode_plan
-from autopilot.mission.codec import (
-    CMD_DO_CHANGE_SPEED,
-    CMD_NAV_WAYPOINT,
-    MissionCodecError,
-    home_item,
-)
+from autopilot.mission.codec import home_item
+from autopilot.mission.items.change_speed import CMD_DO_CHANGE_SPEED
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import CMD_NAV_WAYPOINT, Waypoint
+from autopilot.mission.mav_frames import MissionCodecError
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import Home, Land, Mission, Takeoff, Waypoint
+from autopilot.mission.model import Home, Mission
 from autopilot.mission.yaml_file import load_mission
 from autopilot.vehicle.mission import MissionState, Plan
 from autopilot.vehicle.vehicle import Mode, Vehicle, VehicleSettings

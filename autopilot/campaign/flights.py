@@ -22,7 +22,8 @@ from autopilot.flight.conditions import with_conditions
 from autopilot.flight.flight import Flight
 from autopilot.flight.fly import fly_mission
 from autopilot.flight.record_metrics import flight_metrics
-from autopilot.mission.model import Mission, Takeoff
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.model import Mission
 from sim.layout import PLANT_NAMES
 from sim.params import SimParams
 

@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 from autopilot.campaign.flights import BatchTask
 from autopilot.campaign.grid import FlightSpec
 from autopilot.files import write_atomic
-from autopilot.mission.yaml_file import dump_mission
+from autopilot.mission.yaml_dump import dump_mission
 
 FINGERPRINT_KEY = b"autopilot.campaign.fingerprint"
 

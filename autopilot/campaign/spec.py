@@ -21,18 +21,18 @@ from typing import Any
 
 from autopilot.control import registry
 from autopilot.control.gains import Gains, GainsFileError, load_gains_file
+from autopilot.mission.file_error import MissionFileError
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Mission
-from autopilot.mission.yaml_file import (
-    MissionFileError,
-    _check_keys,
-    _Ctx,
-    _describe,
-    _number,
-    _read_yaml,
-    _string,
-    _suggest,
+from autopilot.mission.yaml_check import (
+    Place,
+    check_keys,
+    describe,
+    read_number,
+    read_string,
+    suggest,
 )
+from autopilot.mission.yaml_text import read_yaml_file
 from sim.layout import PLANT_NAMES
 from sim.params import SimParams, load_sim_params
 
@@ -47,7 +47,7 @@ class CampaignFileError(MissionFileError):
     """A campaign file that cannot be used (``source`` the file, ``key`` the key)."""
 
 
-class _CampaignCtx(_Ctx):
+class _CampaignCtx(Place):
     def fail(self, text: str, key: str | None = None) -> CampaignFileError:
         return CampaignFileError(f"{self.where()} {text}", source=self.source, key=key)
 
@@ -77,7 +77,7 @@ class Campaign:
     description: str = ""
 
 
-def _list(ctx: _Ctx, data: Mapping, key: str, default: list | None = None) -> list:
+def _list(ctx: Place, data: Mapping, key: str, default: list | None = None) -> list:
     """A non-empty list (a lone scalar counts as a list of one)."""
     if key not in data:
         if default is None:
@@ -85,33 +85,33 @@ def _list(ctx: _Ctx, data: Mapping, key: str, default: list | None = None) -> li
         return default
     value = data[key]
     if value is None or isinstance(value, dict):
-        raise ctx.fail(f"key '{key}' must be a list, got {_describe(value)}", key=key)
+        raise ctx.fail(f"key '{key}' must be a list, got {describe(value)}", key=key)
     values = value if isinstance(value, list) else [value]
     if not values:
         raise ctx.fail(f"key '{key}' is empty: the grid would have no flights", key=key)
     return values
 
 
-def _entries(ctx: _Ctx, data: Mapping, key: str, check: Any, rule: str,
+def _entries(ctx: Place, data: Mapping, key: str, check: Any, rule: str,
              default: list | None = None) -> tuple[float, ...]:
     """The numbers of a list key, each checked against ``check`` (``rule`` says how)."""
     out = []
     for i, value in enumerate(_list(ctx, data, key, default)):
         entry = _CampaignCtx(ctx.source, section=f"key '{key}' entry {i + 1}")
-        out.append(_number(entry, {key: value}, key, check=check, rule=rule))
+        out.append(read_number(entry, {key: value}, key, check=check, rule=rule))
     if len(set(out)) != len(out):
         raise ctx.fail(f"key '{key}' lists a value twice", key=key)
     return tuple(out)
 
 
-def _names(ctx: _Ctx, data: Mapping, key: str, known: tuple[str, ...], what: str) -> tuple:
+def _names(ctx: Place, data: Mapping, key: str, known: tuple[str, ...], what: str) -> tuple:
     out = []
     for i, value in enumerate(_list(ctx, data, key)):
         entry = _CampaignCtx(ctx.source, section=f"key '{key}' entry {i + 1}")
         if not isinstance(value, str) or value not in known:
-            shown = f"'{value}'" if isinstance(value, str) else _describe(value)
+            shown = f"'{value}'" if isinstance(value, str) else describe(value)
             raise entry.fail(f"unknown {what} {shown} (choose {', '.join(known)})"
-                             f"{_suggest(str(value), known)}", key=key)
+                             f"{suggest(str(value), known)}", key=key)
         if value in out:
             raise ctx.fail(f"key '{key}' lists '{value}' twice", key=key)
         out.append(value)
@@ -127,12 +127,12 @@ def _resolve(base: Path, name: str) -> Path:
     return beside if beside.exists() else p
 
 
-def _missions(ctx: _Ctx, data: Mapping, base: Path) -> dict[str, Mission]:
+def _missions(ctx: Place, data: Mapping, base: Path) -> dict[str, Mission]:
     out: dict[str, Mission] = {}
     for i, value in enumerate(_list(ctx, data, "missions")):
         entry = _CampaignCtx(ctx.source, section=f"key 'missions' entry {i + 1}")
         if not isinstance(value, str) or not value.strip():
-            raise entry.fail(f"must be a mission file name, got {_describe(value)}",
+            raise entry.fail(f"must be a mission file name, got {describe(value)}",
                              key="missions")
         if value in out:
             raise ctx.fail(f"key 'missions' lists '{value}' twice", key="missions")
@@ -148,7 +148,7 @@ def _missions(ctx: _Ctx, data: Mapping, base: Path) -> dict[str, Mission]:
     return out
 
 
-def _seeds(ctx: _Ctx, data: Mapping) -> tuple[int, ...]:
+def _seeds(ctx: Place, data: Mapping) -> tuple[int, ...]:
     if "seeds" not in data:
         raise ctx.fail("key 'seeds' is missing (a count, or a list of seeds)", key="seeds")
     value = data["seeds"]
@@ -158,28 +158,28 @@ def _seeds(ctx: _Ctx, data: Mapping) -> tuple[int, ...]:
         return tuple(range(value))
     if not isinstance(value, list):
         raise ctx.fail(f"key 'seeds' must be a count or a list of seeds, got "
-                       f"{_describe(value)}", key="seeds")
+                       f"{describe(value)}", key="seeds")
     seeds = _list(ctx, data, "seeds")
     for i, s in enumerate(seeds):
         if isinstance(s, bool) or not isinstance(s, int) or s < 0:
             raise ctx.fail(f"key 'seeds' entry {i + 1} must be an integer >= 0, got "
-                           f"{_describe(s)}", key="seeds")
+                           f"{describe(s)}", key="seeds")
     if len(set(seeds)) != len(seeds):
         raise ctx.fail("key 'seeds' lists a seed twice", key="seeds")
     return tuple(seeds)
 
 
-def _gains(ctx: _Ctx, data: Mapping, base: Path, controllers: tuple) -> dict[str, Gains]:
+def _gains(ctx: Place, data: Mapping, base: Path, controllers: tuple) -> dict[str, Gains]:
     value = data.get("gains", {})
     if not isinstance(value, dict):
         raise ctx.fail("key 'gains' must be a mapping {controller: FILE}, got "
-                       f"{_describe(value)}", key="gains")
+                       f"{describe(value)}", key="gains")
     sub = _CampaignCtx(ctx.source, section="gains")
-    _check_keys(sub, value, controllers, what="controller")
+    check_keys(sub, value, controllers, what="controller")
     out = {}
     for name, file in value.items():
         if not isinstance(file, str):
-            raise sub.fail(f"key '{name}' must be a gains file name, got {_describe(file)}",
+            raise sub.fail(f"key '{name}' must be a gains file name, got {describe(file)}",
                            key=name)
         try:
             sections = load_gains_file(_resolve(base, file))
@@ -197,13 +197,13 @@ def parse_campaign(data: Any, source: str, base: Path | None = None) -> Campaign
     base = Path(".") if base is None else base
     ctx = _CampaignCtx(source)
     if not isinstance(data, dict):
-        raise ctx.fail(f"the top level must be a mapping of keys, got {_describe(data)}")
-    _check_keys(ctx, data, TOP_KEYS, what="top-level key")
+        raise ctx.fail(f"the top level must be a mapping of keys, got {describe(data)}")
+    check_keys(ctx, data, TOP_KEYS, what="top-level key")
     version = data.get("version")
     if isinstance(version, bool) or version != FORMAT_VERSION:
         raise ctx.fail(f"key 'version' must be {FORMAT_VERSION} (the only format version), "
-                       f"got {_describe(version)}", key="version")
-    name = _string(ctx, data, "name", required=True)
+                       f"got {describe(version)}", key="version")
+    name = read_string(ctx, data, "name", required=True)
     controllers = _names(ctx, data, "controllers", registry.names(), "controller")
     plants = _names(ctx, data, "plants", tuple(PLANT_NAMES), "plant")
     winds = _entries(ctx, data, "wind_m_s", lambda v: v >= 0.0, ">= 0 m/s")
@@ -211,7 +211,7 @@ def parse_campaign(data: Any, source: str, base: Path | None = None) -> Campaign
     inertia = _entries(ctx, data, "inertia_scale", lambda v: v > 0.0, "> 0", default=[1.0])
     params = SimParams()
     if "sim_params" in data:
-        file = _string(ctx, data, "sim_params", required=True)
+        file = read_string(ctx, data, "sim_params", required=True)
         try:
             params = load_sim_params(_resolve(base, file))
         except (OSError, ValueError) as exc:
@@ -220,18 +220,18 @@ def parse_campaign(data: Any, source: str, base: Path | None = None) -> Campaign
         name=name, source=source, missions=_missions(ctx, data, base),
         controllers=controllers, plants=plants, wind_m_s=winds, mass_scale=mass,
         inertia_scale=inertia, seeds=_seeds(ctx, data),
-        wind_dir_deg=_number(ctx, data, "wind_dir_deg", default=None),
+        wind_dir_deg=read_number(ctx, data, "wind_dir_deg", default=None),
         gains=_gains(ctx, data, base, controllers), params=params,
-        max_time_s=_number(ctx, data, "max_time_s", default=None, check=lambda v: v > 0,
+        max_time_s=read_number(ctx, data, "max_time_s", default=None, check=lambda v: v > 0,
                            rule="> 0 s"),
-        description=_string(ctx, data, "description", required=False))
+        description=read_string(ctx, data, "description", required=False))
 
 
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file; raises CampaignFileError."""
     source = str(path)
     try:
-        data = _read_yaml(Path(path), source)
+        data = read_yaml_file(Path(path), source)
     except CampaignFileError:
         raise
     except MissionFileError as exc:

@@ -62,8 +62,8 @@ def write_csv(path: str, rec: FlightRecord) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run `autopilot fly`; returns the exit code (0 completed, 1 not completed, 2 error)."""
+    from autopilot.mission.file_error import MissionFileError
     from autopilot.mission.interchange import load_any_mission
-    from autopilot.mission.yaml_file import MissionFileError
 
     args = build_parser().parse_args(argv)
     try:

@@ -46,11 +46,11 @@ from autopilot.mission.areas import (
     FenceSettings,
     RallySettings,
     breach_message,
-    rtl_item,
-    with_rtl,
 )
 from autopilot.mission.flight_time import default_time_limit
-from autopilot.mission.model import Land, Mission, ReturnToLaunch
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.rtl import ReturnToLaunch, rtl_item, with_rtl
+from autopilot.mission.model import Mission
 
 FENCE_CHUNK_S = 0.5
 """Longest chunk (s) between two fence checks (the vehicle's ``MAX_CHUNK_S``)."""

@@ -21,8 +21,8 @@ from functools import cached_property
 import numpy as np
 
 from autopilot.control.layout import R_ACC, R_POS, R_VEL, R_YAW, R_YAW_RATE, REF_SIZE
-from autopilot.mission.lissajous import LissajousCurve, lissajous_curve
-from autopilot.mission.model import Lissajous
+from autopilot.mission.items.lissajous import Lissajous, lissajous_curve
+from autopilot.mission.lissajous import LissajousCurve
 
 MAX_ACCEL_M_S2 = 1.0
 LAND_BELOW_GROUND_M = 1.0

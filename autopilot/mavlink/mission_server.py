@@ -25,12 +25,10 @@ from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.mission.areas import FenceError, Geofence, RallyPoint
 from autopilot.mission.fence import (
     CMD_RALLY_POINT,
     FENCE_COMMANDS,
-    FenceError,
-    Geofence,
-    RallyPoint,
     fence_from_mav_items,
     rally_from_mav_items,
 )
@@ -46,9 +44,6 @@ from autopilot.mission.wire import (  # noqa: F401  (re-exported for the protoco
     LOCAL_FRAMES,
     MAX_RETRIES,
     MISSION,
-    NAN_OK,
-    NEEDS_POSITION,
-    POSITIONAL,
     RALLY,
     RETRY_INTERVAL_S,
     SUPPORTED_FRAMES,

@@ -7,7 +7,7 @@
 - FENCE_ALT_MAX (m above home, default 100), FENCE_RADIUS (m, default 300),
   FENCE_MARGIN (m, default 2: how far below FENCE_ALT_MAX an RTL stays).
 - RALLY_LIMIT_KM (km, default 0.3, 0 no limit), RALLY_INCL_HOME 0/1 (default 1): which
-  of the rally points or home an RTL goes to (``autopilot.mission.fence.rtl_destination``).
+  of the rally points or home an RTL goes to (``autopilot.mission.areas.rtl_destination``).
 
 The ranges are wider than ArduPilot's documented ones (FENCE_ALT_MAX from 10 m,
 FENCE_RADIUS from 30 m) so that a small simulated field can be fenced; ArduPilot does
@@ -24,7 +24,7 @@ from dataclasses import replace
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mavlink.param_spec import ParamSpec
-from autopilot.mission.fence import FenceSettings, RallySettings
+from autopilot.mission.areas import FenceSettings, RallySettings
 from autopilot.vehicle.vehicle import Vehicle
 
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32

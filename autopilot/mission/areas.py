@@ -1,7 +1,7 @@
 """Geofence and rally points as the vehicle, the flyer and the files hold them: the
 model, the geometry, the breach checks and the RTL destination (no MAVLink here: the
-vehicle layer may use all of it; ``autopilot.mission.fence`` adds the MAVLink items and
-re-exports this module).
+vehicle layer may use all of it; ``autopilot.mission.fence`` adds the MAVLink items, and
+``autopilot.mission.items.rtl`` the RTL item that flies to a rally point).
 
 Local frame as the mission model: metres north/east of home, altitude above home (up).
 """
@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
-
-from autopilot.mission.model import Mission, ReturnToLaunch
+from dataclasses import dataclass
 
 MAX_VERTICES = 100
 
@@ -262,21 +260,6 @@ def rtl_destination(north_m: float, east_m: float, rally: Sequence[RallyPoint],
     if settings.include_home and d_home < d_rally:
         return None
     return best
-
-
-def rtl_item(rally: Sequence[RallyPoint], rally_settings: RallySettings,
-             fence_settings: FenceSettings) -> ReturnToLaunch:
-    """The RTL to fly with these rally points and settings (see ``ReturnToLaunch``)."""
-    return ReturnToLaunch(tuple(rally), rally_settings.limit_km, rally_settings.include_home,
-                          fence_settings.rtl_ceiling_m)
-
-
-def with_rtl(mission: Mission, rtl: ReturnToLaunch) -> Mission:
-    """``mission`` with every RTL item replaced by ``rtl`` (rally points, ceiling)."""
-    if not any(isinstance(i, ReturnToLaunch) for i in mission.items):
-        return mission
-    items = tuple(rtl if isinstance(i, ReturnToLaunch) else i for i in mission.items)
-    return replace(mission, items=items)
 
 
 # --------------------------------------------------------------------------- file checks

@@ -1,8 +1,7 @@
 """Geofence and rally points and their MAVLink items (mission_type 1 and 2).
 
-The model, geometry, breach checks and RTL destination are ``autopilot.mission.areas``
-(re-exported here); local frame as the mission model: metres north/east of home,
-altitude above home (up).
+The model, geometry, breach checks and RTL destination are ``autopilot.mission.areas``;
+local frame as the mission model: metres north/east of home, altitude above home (up).
 
 MAVLink (mission_type 1, fence; 2, rally), as ArduPilot stores them:
 
@@ -26,35 +25,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from autopilot.mission.areas import (  # noqa: F401  (re-exported: the model lives there)
-    ACTION_LAND,
-    ACTION_REPORT,
-    ACTION_RTL,
-    BREACH_ALT_MAX,
-    BREACH_CIRCLE,
-    BREACH_POLYGON,
-    FENCE_NAMES,
+from autopilot.mission.areas import (
     MAX_VERTICES,
     FenceCircle,
     FenceError,
     FencePolygon,
     FenceReturnPoint,
-    FenceSettings,
     Geofence,
     RallyPoint,
-    RallySettings,
-    breach_text,
-    breaches,
-    check_fence,
-    check_rally,
-    distance_to_polygon_edge_m,
-    inside_polygon,
-    rtl_destination,
-    rtl_item,
-    with_rtl,
 )
-from autopilot.mission.codec import ABSOLUTE_FRAMES, FRAME_GLOBAL_RELATIVE_ALT, RELATIVE_FRAMES
 from autopilot.mission.geo import deg_to_e7, e7_to_deg, global_to_local, local_to_global
+from autopilot.mission.mav_frames import ABSOLUTE_FRAMES, FRAME_GLOBAL_RELATIVE_ALT, RELATIVE_FRAMES
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
 

@@ -24,17 +24,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from autopilot.mission.file_error import MissionFileError
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Mission
-from autopilot.mission.yaml_file import (
-    MissionFileError,
-    _check_keys,
-    _Ctx,
-    _describe,
-    _number,
-    _read_yaml,
-    _string,
-)
+from autopilot.mission.yaml_check import Place, check_keys, describe, read_number, read_string
+from autopilot.mission.yaml_text import read_yaml_file
 
 FLEET_VERSION = 1
 TOP_KEYS = ("version", "name", "description", "vehicles")
@@ -73,7 +67,7 @@ def is_fleet_file(path: str | Path) -> bool:
     if p.suffix.lower() not in (".yaml", ".yml") or not p.is_file():
         return False
     try:
-        data = _read_yaml(p, str(path))
+        data = read_yaml_file(p, str(path))
     except MissionFileError:
         return False
     return isinstance(data, dict) and "vehicles" in data
@@ -83,54 +77,54 @@ def load_fleet(path: str | Path) -> Fleet:
     """Load and check a fleet file and every mission it names (see module doc)."""
     p = Path(path)
     source = str(path)
-    data = _read_yaml(p, source)
+    data = read_yaml_file(p, source)
     return parse_fleet(data, source=source, base=p.parent)
 
 
 def parse_fleet(data: Any, *, source: str = "fleet", base: Path = Path(".")) -> Fleet:
     """A Fleet from already-parsed YAML; mission paths are relative to ``base``."""
-    top = _Ctx(source)
+    top = Place(source)
     if data is None:
         raise top.fail("the file is empty")
     if not isinstance(data, dict):
         raise top.fail(f"the top level must be a mapping with a 'vehicles' key, got "
-                       f"{_describe(data)}")
-    _check_keys(top, data, TOP_KEYS, "top-level key")
+                       f"{describe(data)}")
+    check_keys(top, data, TOP_KEYS, "top-level key")
     if "version" in data and data["version"] != FLEET_VERSION:
         raise top.fail(f"key 'version' must be {FLEET_VERSION} (the only format version), "
-                       f"got {_describe(data['version'])}", key="version")
-    name = _string(top, data, "name", required=False, default=Path(source).stem)
-    _string(top, data, "description", required=False)
+                       f"got {describe(data['version'])}", key="version")
+    name = read_string(top, data, "name", required=False, default=Path(source).stem)
+    read_string(top, data, "description", required=False)
     vehicles = data.get("vehicles")
     if not isinstance(vehicles, list):
         raise top.fail(f"key 'vehicles' must be a list of {{sysid, mission}} entries, got "
-                       f"{_describe(vehicles)}", key="vehicles")
+                       f"{describe(vehicles)}", key="vehicles")
     if not vehicles:
         raise top.fail("key 'vehicles' is empty: a fleet needs at least one vehicle",
                        key="vehicles")
     entries: list[FleetEntry] = []
     first_at: dict[int, int] = {}
     for n, entry in enumerate(vehicles, start=1):
-        ctx = _Ctx(source, section=f"vehicle {n}")
+        ctx = Place(source, section=f"vehicle {n}")
         entries.append(_entry(ctx, entry, base, first_at, n))
     return Fleet(name, source, tuple(entries))
 
 
-def _entry(ctx: _Ctx, entry: Any, base: Path, first_at: dict[int, int], n: int) -> FleetEntry:
+def _entry(ctx: Place, entry: Any, base: Path, first_at: dict[int, int], n: int) -> FleetEntry:
     if not isinstance(entry, dict):
         raise ctx.fail(f"must be a mapping such as '{{sysid: 1, mission: square.yaml}}', got "
-                       f"{_describe(entry)}")
-    _check_keys(ctx, entry, VEHICLE_KEYS)
+                       f"{describe(entry)}")
+    check_keys(ctx, entry, VEHICLE_KEYS)
     rule = f"a whole number 1..{MAX_SYSID}"
-    value = _number(ctx, entry, "sysid", required=True, rule=rule,
+    value = read_number(ctx, entry, "sysid", required=True, rule=rule,
                     check=lambda v: v.is_integer() and 1 <= v <= MAX_SYSID)
     sysid = int(value or 0)
     if sysid in first_at:
         raise ctx.fail(f"key 'sysid': sysid {sysid} is already vehicle {first_at[sysid]} "
                        "(each vehicle at most once)", key="sysid")
     first_at[sysid] = n
-    name = _string(ctx, entry, "mission", required=True)
-    offset = _number(ctx, entry, "start_offset_s", default=0.0, rule=">= 0 s",
+    name = read_string(ctx, entry, "mission", required=True)
+    offset = read_number(ctx, entry, "start_offset_s", default=0.0, rule=">= 0 s",
                      check=lambda v: v >= 0.0)
     path = Path(name) if Path(name).is_absolute() else base / name
     try:

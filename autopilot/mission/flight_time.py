@@ -9,16 +9,14 @@ import math
 
 import numpy as np
 
-from autopilot.mission.model import (
-    Delay,
-    Jump,
-    Lissajous,
-    LoiterTurns,
-    Mission,
-    SplineWaypoint,
-    Takeoff,
-    Waypoint,
-)
+from autopilot.mission.items.delay import Delay
+from autopilot.mission.items.jump import Jump
+from autopilot.mission.items.lissajous import Lissajous
+from autopilot.mission.items.loiter_turns import LoiterTurns
+from autopilot.mission.items.spline_waypoint import SplineWaypoint
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Mission
 
 CIRCLE_RATE_RAD_S = math.radians(20.0)
 DEFAULT_CIRCLE_RADIUS_M = 10.0

@@ -1,10 +1,11 @@
 """The Lissajous curve of a mission item: one implementation for everyone who flies it.
 
-``lissajous_curve(item)`` turns a ``Lissajous`` mission item into a ``LissajousCurve``.
-The navigator flies it (``autopilot.flight.reference.LissajousSegment`` puts it into
-reference rows), the ground station streams it as guided position targets
+``autopilot.mission.items.lissajous.lissajous_curve(item)`` turns a ``lissajous``
+mission item into a ``LissajousCurve``.  The navigator flies it
+(``autopilot.flight.reference.LissajousSegment`` puts it into reference rows), the
+ground station streams it as guided position targets
 (``gcs.mission_plan``) and the MAVLink codec samples it into waypoints
-(``autopilot.mission.codec``), so all three fly the same curve.
+(``autopilot.mission.items.lissajous``), so all three fly the same curve.
 
 Two clocks:
 
@@ -25,8 +26,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from autopilot.mission.model import Lissajous
 
 RAMP_S = 2.0
 """Length (s) of the time warp's ramp in and out of the curve."""
@@ -133,12 +132,3 @@ class LissajousCurve:
         acc[:, 0] = -ax * wx * wx * np.cos(px) * td * td + vx_tau * tdd
         acc[:, 1] = -ay * wy * wy * np.sin(py) * td * td + vy_tau * tdd
         return pos, vel, acc
-
-
-def lissajous_curve(item: Lissajous, ramp_s: float = RAMP_S) -> LissajousCurve:
-    """The curve of a ``Lissajous`` mission item (its ``yaw_deg`` in radians)."""
-    if not isinstance(item, Lissajous):
-        raise TypeError(f"not a Lissajous mission item: {item!r}")
-    return LissajousCurve(item.ax_m, item.ay_m, item.wx_rad_s, item.wy_rad_s, item.alt_m,
-                          item.duration_s, item.x0_m, item.y0_m, item.px_rad, item.py_rad,
-                          math.radians(item.yaw_deg), ramp_s)

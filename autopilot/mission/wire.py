@@ -22,6 +22,8 @@ from collections.abc import Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.mission.items.kind import NO_POSITION, POSITION
+from autopilot.mission.items.registry import command_kind
 from autopilot.mission.mav_item import MavItem
 
 Message = mavlink2.MAVLink_message
@@ -31,39 +33,6 @@ ACCEPTED = mavlink2.MAV_MISSION_ACCEPTED
 GLOBAL_FRAMES = frozenset({0, 3, 5, 6})  # GLOBAL, GLOBAL_RELATIVE_ALT and their _INT twins
 LOCAL_FRAMES = frozenset({1})  # LOCAL_NED
 SUPPORTED_FRAMES = GLOBAL_FRAMES | LOCAL_FRAMES | {2}  # 2 = MAV_FRAME_MISSION (no position)
-# Supported commands -> params (1..7) where NaN is accepted: MAVLink gives NaN a meaning there
-# ("keep current"/default), or the param is empty/reserved or unused by a multicopter.
-_ALL = frozenset(range(1, 8))
-PAYLOAD_COMMANDS = frozenset({
-    181, 182, 183, 184,  # DO_SET_RELAY, DO_REPEAT_RELAY, DO_SET_SERVO, DO_REPEAT_SERVO
-    202, 203,  # DO_DIGICAM_CONFIGURE, DO_DIGICAM_CONTROL
-    204, 205,  # DO_MOUNT_CONFIGURE, DO_MOUNT_CONTROL
-    206, 214,  # DO_SET_CAM_TRIGG_DIST, DO_SET_CAM_TRIGG_INTERVAL
-    530, 531, 532,  # SET_CAMERA_MODE, _ZOOM, _FOCUS
-    1000, 1001,  # DO_GIMBAL_MANAGER_PITCHYAW, _CONFIGURE
-    2000, 2001, 2500, 2501,  # IMAGE_START/STOP_CAPTURE, VIDEO_START/STOP_CAPTURE
-})
-"""Payload commands stored and reported reached without hardware (as ArduCopter does)."""
-NAN_OK: dict[int, frozenset[int]] = {
-    16: frozenset({3, 4}),  # NAV_WAYPOINT: pass-by radius (fixed wing), yaw
-    17: frozenset({1, 2, 3, 4}),  # NAV_LOITER_UNLIM: empty, empty, radius (fixed wing), yaw
-    18: frozenset({2, 4}),  # NAV_LOITER_TURNS: empty, xtrack/yaw
-    19: frozenset({2, 3, 4}),  # NAV_LOITER_TIME: heading-required, radius, xtrack (fixed wing)
-    20: _ALL,  # NAV_RETURN_TO_LAUNCH: all empty
-    21: frozenset({1, 2, 3, 4}),  # NAV_LAND: abort alt, land mode, empty, yaw
-    22: frozenset({1, 2, 3, 4}),  # NAV_TAKEOFF: pitch (fixed wing), empty, empty, yaw
-    82: frozenset({2, 3, 4}),  # NAV_SPLINE_WAYPOINT: empty
-    93: frozenset({2, 3, 4, 5, 6, 7}),  # NAV_DELAY: time-of-day fields, empty
-    115: frozenset({5, 6, 7}),  # CONDITION_YAW: empty
-    177: frozenset({3, 4, 5, 6, 7}),  # DO_JUMP: empty
-    178: frozenset({3, 4, 5, 6, 7}),  # DO_CHANGE_SPEED: throttle, reserved, empty
-    189: _ALL,  # DO_LAND_START: empty; x/y/z only select a sequence (fixed wing)
-    195: frozenset({1, 2, 3, 4}),  # DO_SET_ROI_LOCATION: gimbal id, empty
-    197: _ALL,  # DO_SET_ROI_NONE: gimbal id, empty
-    201: frozenset({2, 3, 4, 5, 6, 7}),  # DO_SET_ROI (legacy): index, id, empty; no location
-} | dict.fromkeys(PAYLOAD_COMMANDS, _ALL)
-NEEDS_POSITION = frozenset({16, 17, 18, 19, 82, 195})  # meaningless in MAV_FRAME_MISSION
-POSITIONAL = frozenset({16, 17, 18, 19, 21, 22, 82, 195, 201})  # x/y are lat/lon (global)
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 RETRY_INTERVAL_S = 0.25
 MAX_RETRIES = 32
@@ -75,15 +44,27 @@ def _scale(frame: int) -> float:
 
 
 def check_item(frame: int, command: int, params: Sequence[float]) -> int:
-    """MAV_MISSION_RESULT for one item; ``params`` are param1..4, x, y, z as sent."""
-    if command not in NAN_OK:
+    """MAV_MISSION_RESULT for one item; ``params`` are param1..4, x, y, z as sent.
+
+    The commands, the params where NaN is accepted and whether a position is needed
+    are the item kinds' (``autopilot.mission.items.registry``).
+    """
+    found = command_kind(command)
+    if found is None:
         return mavlink2.MAV_MISSION_UNSUPPORTED
-    if frame not in SUPPORTED_FRAMES or (frame == 2 and command in NEEDS_POSITION):
+    accepts = found[1]
+    if frame not in SUPPORTED_FRAMES or (frame == 2 and accepts.position == POSITION):
         return mavlink2.MAV_MISSION_UNSUPPORTED_FRAME
     for i, v in enumerate(params, start=1):
-        if math.isinf(v) or (math.isnan(v) and i not in NAN_OK[command]):
+        if math.isinf(v) or (math.isnan(v) and i not in accepts.nan_ok):
             return mavlink2.MAV_MISSION_INVALID_PARAM1 + i - 1
     return ACCEPTED
+
+
+def _has_position(command: int) -> bool:
+    """True when the command's x/y are a position (lat/lon in global frames)."""
+    found = command_kind(command)
+    return found is not None and found[1].position != NO_POSITION
 
 
 def _xy(msg: Message) -> tuple[int, int]:
@@ -101,7 +82,7 @@ def check_message(msg: Message) -> int:
     if result != ACCEPTED:
         return result
     x, y = _xy(msg)
-    is_latlon = msg.frame in GLOBAL_FRAMES and msg.command in POSITIONAL
+    is_latlon = msg.frame in GLOBAL_FRAMES and _has_position(msg.command)
     lat_max, lon_max = (900_000_000, 1_800_000_000) if is_latlon else (INT32_MAX, INT32_MAX)
     if not (INT32_MIN <= x <= INT32_MAX and abs(x) <= lat_max):
         return mavlink2.MAV_MISSION_INVALID_PARAM5_X

@@ -21,15 +21,8 @@ from autopilot.flight.flight import Flight
 from autopilot.flight.navigator import NavEvent, Navigator
 from autopilot.flight.stepping import Chunk, ReferenceSource, advance_chunk, control_index
 from autopilot.flight.targets import TargetSource
-from autopilot.mission.areas import (
-    FenceSettings,
-    Geofence,
-    RallyPoint,
-    RallySettings,
-    breaches,
-    rtl_item,
-    with_rtl,
-)
+from autopilot.mission.areas import FenceSettings, Geofence, RallyPoint, RallySettings, breaches
+from autopilot.mission.items.rtl import rtl_item, with_rtl
 from autopilot.mission.model import Home, Mission
 from autopilot.vehicle import modes
 from autopilot.vehicle.events import (

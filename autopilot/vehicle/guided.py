@@ -12,7 +12,8 @@ import numpy as np
 
 from autopilot.control.layout import R_POS, R_YAW
 from autopilot.flight.targets import Target
-from autopilot.mission.model import Mission, Waypoint
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Mission
 
 MAX_TAKEOFF_ALT_M = 1000.0
 MAX_TARGET_RANGE_M = 10_000.0

@@ -23,7 +23,9 @@ from dataclasses import dataclass, replace
 from enum import IntEnum
 
 from autopilot.flight.navigator import NavEvent, Navigator
-from autopilot.mission.model import Command, LandStart, Mission
+from autopilot.mission.items.command import Command
+from autopilot.mission.items.land_start import LandStart
+from autopilot.mission.model import Mission
 
 CMD_DO_SET_SERVO = 183
 RESERVED_SERVO_CHANNELS = frozenset({1, 2, 4, 7})

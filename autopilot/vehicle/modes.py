@@ -27,7 +27,10 @@ from enum import IntEnum
 
 from autopilot.flight.navigator import Navigator
 from autopilot.flight.stepping import ReferenceSource, is_landing
-from autopilot.mission.model import Land, Mission, ReturnToLaunch, Takeoff
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.rtl import ReturnToLaunch
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.model import Mission
 
 
 class Mode(IntEnum):

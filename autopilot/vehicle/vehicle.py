@@ -24,7 +24,8 @@ from dataclasses import replace
 
 from autopilot.flight.targets import TargetSource
 from autopilot.mission.areas import FenceSettings, Geofence, RallyPoint, RallySettings
-from autopilot.mission.model import Mission, Takeoff
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.model import Mission
 from autopilot.vehicle import guided
 from autopilot.vehicle.core import VehicleCore
 from autopilot.vehicle.events import (

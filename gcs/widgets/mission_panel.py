@@ -22,10 +22,10 @@ from textual.message import Message
 from textual.widgets import DataTable, Label, OptionList, ProgressBar
 from textual.widgets.option_list import Option
 
+from autopilot.mission.file_error import MissionFileError
 from autopilot.mission.fleet_file import is_fleet_file
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.model import Mission
-from autopilot.mission.yaml_file import MissionFileError
 from gcs.events import TransferEvent
 from gcs.mission_plan import UploadPlan, fence_summary, item_summary
 from gcs.vehicle_state import Snapshot

@@ -26,7 +26,7 @@ from rich.text import Text
 from textual.message import Message
 from textual.widget import Widget
 
-from autopilot.mission.fence import Geofence, RallyPoint
+from autopilot.mission.areas import Geofence, RallyPoint
 from autopilot.mission.geo import global_to_local
 from autopilot.mission.model import Home, Mission
 from gcs.events import FleetEvent
