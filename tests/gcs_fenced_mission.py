@@ -6,28 +6,25 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from autopilot.mission.fence import (
+from autopilot.mission.areas import (
     FenceCircle,
     FencePolygon,
     FenceReturnPoint,
     Geofence,
     RallyPoint,
 )
+from autopilot.mission.items.command import Command
+from autopilot.mission.items.condition_yaw import ConditionYaw
+from autopilot.mission.items.jump import Jump
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.land_start import LandStart
+from autopilot.mission.items.loiter_turns import LoiterTurns
+from autopilot.mission.items.roi import SetRoi
+from autopilot.mission.items.spline_waypoint import SplineWaypoint
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import (
-    Command,
-    ConditionYaw,
-    Home,
-    Jump,
-    Land,
-    LandStart,
-    LoiterTurns,
-    Mission,
-    SetRoi,
-    SplineWaypoint,
-    Takeoff,
-    Waypoint,
-)
+from autopilot.mission.model import Home, Mission
 
 HOME = Home(47.397742, 8.545594, 488.0)
 

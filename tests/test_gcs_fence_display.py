@@ -8,14 +8,12 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from textual.widgets import DataTable, Label
 
-from autopilot.mission.model import (
-    Command,
-    ConditionYaw,
-    Jump,
-    Land,
-    Mission,
-    Takeoff,
-)
+from autopilot.mission.items.command import Command
+from autopilot.mission.items.condition_yaw import ConditionYaw
+from autopilot.mission.items.jump import Jump
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.model import Mission
 from gcs.files.mission_plan import build_plan, fence_summary, item_summary, planned_path
 from gcs.link.events import PlanEvent
 from gcs.link.vehicle_link import VehicleLink
@@ -126,7 +124,7 @@ async def test_fenced_plan_file_selected_shown_and_uploaded_with_u(tmp_path):
     """A .plan with a geofence and rally points, picked in the panel: shown on the panel
     and the plot, and `u` uploads mission, fence and rally to a vehicle that takes them."""
     from autopilot.mission.codec import mission_to_mav_items
-    from autopilot.mission.interchange import write_plan
+    from autopilot.mission.plan_file import write_plan
 
     mission = Mission("fenced", tuple(i for i in ITEMS if not isinstance(i, Jump)),
                       fence=FENCE, rally=RALLY_POINTS)

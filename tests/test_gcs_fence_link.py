@@ -7,19 +7,11 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.mission.fence import (
-    FencePolygon,
-    Geofence,
-    RallyPoint,
-    fence_to_mav_items,
-    rally_to_mav_items,
-)
-from autopilot.mission.model import (
-    Home,
-    Land,
-    Mission,
-    Takeoff,
-)
+from autopilot.mission.areas import FencePolygon, Geofence, RallyPoint
+from autopilot.mission.fence import fence_to_mav_items, rally_to_mav_items
+from autopilot.mission.items.land import Land
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.model import Home, Mission
 from gcs.files.mission_plan import build_plan
 from gcs.link.events import LogEvent, TransferEvent
 from gcs.link.vehicle_link import VehicleLink

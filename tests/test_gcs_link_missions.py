@@ -9,7 +9,10 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mission.interchange import load_any_mission
-from autopilot.mission.model import Lissajous, Mission, Takeoff, Waypoint
+from autopilot.mission.items.lissajous import Lissajous
+from autopilot.mission.items.takeoff import Takeoff
+from autopilot.mission.items.waypoint import Waypoint
+from autopilot.mission.model import Mission
 from gcs.files.mission_plan import build_plan, planned_path
 from gcs.link.events import PlanEvent, TransferEvent
 from tests.gcs_fakes import MODES

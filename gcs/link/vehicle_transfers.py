@@ -33,14 +33,8 @@ from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.mission.fence import (
-    FenceError,
-    Geofence,
-    check_fence,
-    check_rally,
-    fence_to_mav_items,
-    rally_to_mav_items,
-)
+from autopilot.mission.areas import FenceError, Geofence, check_fence, check_rally
+from autopilot.mission.fence import fence_to_mav_items, rally_to_mav_items
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.mission.wire import FENCE, MISSION, RALLY
