@@ -204,7 +204,7 @@ def test_run_writes_results_and_resume_skips_saved_batches(tmp_path, monkeypatch
     rows = results.read_flights(out / "flights.parquet")
     assert [r["flight"] for r in rows] == list(range(len(expand(c))))
     assert set(results.SCHEMA.names) == set(rows[0])
-    assert "| pid | paper | 2 | 1.1 |" in (out / "summary.md").read_text()
+    assert "| pid | paper | ideal | 2 | 1.1 |" in (out / "summary.md").read_text()
 
     results.batch_path(out, 1).unlink()  # lost
     saved = results.batch_path(out, 2)  # replaced by another campaign's batch 2

@@ -26,9 +26,10 @@ from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.model import Mission
 from sim.layout import PLANT_NAMES
 from sim.params import SimParams
+from sim.sensor_params import SensorParams
 
 METRICS = ("completed", "stop_reason", "duration_s", "rms_error_m", "max_error_m", "itae",
-           "saturated_s", "items_reached", "wall_s")
+           "saturated_s", "items_reached", "estimate_rms_error_m", "wall_s")
 """Metric columns of a flight row (after the FlightSpec fields and ``mission_name``)."""
 
 
@@ -50,7 +51,8 @@ def fly_one(spec: FlightSpec, mission: Mission, gains: dict[str, Gains],
     t0 = time.perf_counter()
     flight = flight_in_conditions(spec.plant, spec.controller, gains, params, spec.seed,
                                   spec.wind_m_s, spec.wind_dir_deg, spec.mass_scale,
-                                  spec.inertia_scale)
+                                  spec.inertia_scale,
+                                  SensorParams() if spec.sensors == "realistic" else None)
     rec = fly_mission(mission, flight, max_time_s=max_time_s)
     m = flight_metrics(rec, flight.params.limits, flight.params.control_dt_s)
     wall = time.perf_counter() - t0
@@ -73,6 +75,7 @@ def compile_kernels() -> None:
     params = with_conditions(SimParams(), 1.0, 0.0)
     for plant in PLANT_NAMES:
         for controller in registry.names():
-            flight = Flight(plant=plant, controller=controller, params=params,
-                            rng=np.random.default_rng(0))
-            fly_mission(mission, flight, max_time_s=0.05)
+            for sensors in (None, SensorParams()):
+                flight = Flight(plant=plant, controller=controller, params=params,
+                                rng=np.random.default_rng(0), sensors=sensors)
+                fly_mission(mission, flight, max_time_s=0.05)

@@ -1,6 +1,7 @@
 """A campaign's flights: the grid expanded, each flight's wind direction, the batches.
 
-The grid is the product mission x controller x plant x wind x mass x inertia x seed, in
+The grid is the product mission x controller x plant x sensors x wind x mass x inertia x
+seed, in
 that order (the order of the file's lists); a flight's number ``flight`` is its place in
 it, the key results are sorted by.  Paired seeds: every controller, plant and condition
 flies the same seeds, and a seed's wind direction (uniform on [0, 360) deg unless the
@@ -44,6 +45,7 @@ class FlightSpec:
     mission: str
     controller: str
     plant: str
+    sensors: str
     wind_m_s: float
     wind_dir_deg: float
     mass_scale: float
@@ -62,10 +64,10 @@ def expand(campaign: Campaign) -> list[FlightSpec]:
     directions = {s: (campaign.wind_dir_deg if campaign.wind_dir_deg is not None
                       else wind_direction_deg(s)) for s in campaign.seeds}
     grid = itertools.product(campaign.missions, campaign.controllers, campaign.plants,
-                             campaign.wind_m_s, campaign.mass_scale, campaign.inertia_scale,
-                             campaign.seeds)
-    return [FlightSpec(i, m, c, p, w, directions[s], ms, js, s)
-            for i, (m, c, p, w, ms, js, s) in enumerate(grid)]
+                             campaign.sensors, campaign.wind_m_s, campaign.mass_scale,
+                             campaign.inertia_scale, campaign.seeds)
+    return [FlightSpec(i, m, c, p, se, w, directions[s], ms, js, s)
+            for i, (m, c, p, se, w, ms, js, s) in enumerate(grid)]
 
 
 def nominal_time_s(mission: Mission, max_time_s: float | None) -> float:

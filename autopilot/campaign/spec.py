@@ -37,8 +37,10 @@ from sim.layout import PLANT_NAMES
 from sim.params import SimParams, load_sim_params
 
 FORMAT_VERSION = 1
+SENSING = ("ideal", "realistic")
+"""The ``sensors`` axis' values."""
 TOP_KEYS = ("version", "name", "description", "missions", "controllers", "plants",
-            "wind_m_s", "wind_dir_deg", "mass_scale", "inertia_scale", "seeds", "gains",
+            "sensors", "wind_m_s", "wind_dir_deg", "mass_scale", "inertia_scale", "seeds", "gains",
             "sim_params", "max_time_s")
 """Allowed top-level keys, in documentation order."""
 
@@ -58,7 +60,9 @@ class Campaign:
 
     ``missions`` maps each mission path as written in the file to the parsed Mission;
     ``gains`` maps a controller to its gains (others fly their shipped gains);
-    ``wind_dir_deg`` None means uniform per seed.
+    ``wind_dir_deg`` None means uniform per seed; ``sensors`` what the controllers fly
+    on, each of "ideal" (the true state) and "realistic" (``SensorParams()`` and the
+    filter), default ("ideal",).
     """
 
     name: str
@@ -75,6 +79,7 @@ class Campaign:
     params: SimParams = field(default_factory=SimParams)
     max_time_s: float | None = None
     description: str = ""
+    sensors: tuple[str, ...] = ("ideal",)
 
 
 def _list(ctx: Place, data: Mapping, key: str, default: list | None = None) -> list:
@@ -206,6 +211,8 @@ def parse_campaign(data: Any, source: str, base: Path | None = None) -> Campaign
     name = read_string(ctx, data, "name", required=True)
     controllers = _names(ctx, data, "controllers", registry.names(), "controller")
     plants = _names(ctx, data, "plants", tuple(PLANT_NAMES), "plant")
+    sensors = (_names(ctx, data, "sensors", SENSING, "sensing") if "sensors" in data
+               else ("ideal",))
     winds = _entries(ctx, data, "wind_m_s", lambda v: v >= 0.0, ">= 0 m/s")
     mass = _entries(ctx, data, "mass_scale", lambda v: v > 0.0, "> 0", default=[1.0])
     inertia = _entries(ctx, data, "inertia_scale", lambda v: v > 0.0, "> 0", default=[1.0])
@@ -224,7 +231,8 @@ def parse_campaign(data: Any, source: str, base: Path | None = None) -> Campaign
         gains=_gains(ctx, data, base, controllers), params=params,
         max_time_s=read_number(ctx, data, "max_time_s", default=None, check=lambda v: v > 0,
                            rule="> 0 s"),
-        description=read_string(ctx, data, "description", required=False))
+        description=read_string(ctx, data, "description", required=False),
+        sensors=sensors)
 
 
 def load_campaign(path: str | Path) -> Campaign:

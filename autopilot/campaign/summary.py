@@ -1,4 +1,5 @@
-"""A campaign's summary: per controller x plant x wind x mass, pooled over the rest.
+"""A campaign's summary: per controller x plant x sensors x wind x mass, pooled over the
+rest.
 
 Each cell (missions, inertia scales and seeds pooled) gives the flights, the success
 rate with its Wilson 95 % score interval, the rms error's 10th/50th/90th/99th
@@ -20,7 +21,9 @@ import numpy as np
 Z95 = 1.959963984540054
 """The standard normal's 97.5 % quantile: a two-sided 95 % interval."""
 
-GROUP = ("controller", "plant", "wind_m_s", "mass_scale")
+GROUP = ("controller", "plant", "sensors", "wind_m_s", "mass_scale")
+GROUP_DEFAULTS = {"sensors": "ideal"}
+"""A row without the key (results written before the axis existed) is in this cell."""
 
 
 def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -42,17 +45,18 @@ def _pct(values: np.ndarray, q: float) -> float | None:
 
 
 def summarize(rows: Iterable[dict]) -> dict:
-    """The summary dict: ``cells`` (one per controller/plant/wind/mass) and ``flights``."""
+    """The summary dict: ``cells`` (one per controller/plant/sensors/wind/mass) and
+    ``flights``."""
     groups: dict[tuple, list[dict]] = defaultdict(list)
     n_all = 0
     for r in rows:
-        groups[tuple(r[k] for k in GROUP)].append(r)
+        groups[tuple(r[k] if k in r else GROUP_DEFAULTS[k] for k in GROUP)].append(r)
         n_all += 1
     onset: dict[tuple, float] = {}
     for key, members in groups.items():
         if any(not r["completed"] for r in members):
-            k = (key[0], key[1], key[3])
-            onset[k] = min(onset.get(k, math.inf), key[2])
+            k = (key[0], key[1], key[2], key[4])
+            onset[k] = min(onset.get(k, math.inf), key[3])
     cells = []
     for key in sorted(groups):
         members = groups[key]
@@ -68,7 +72,7 @@ def summarize(rows: Iterable[dict]) -> dict:
             "rms_p10_m": _pct(rms, 10), "rms_p50_m": _pct(rms, 50),
             "rms_p90_m": _pct(rms, 90), "rms_p99_m": _pct(rms, 99),
             "max_p99_m": _pct(mx, 99),
-            "failures_from_wind_m_s": onset.get((key[0], key[1], key[3])),
+            "failures_from_wind_m_s": onset.get((key[0], key[1], key[2], key[4])),
         })
     return {"flights": n_all, "cells": cells}
 
@@ -84,25 +88,27 @@ def summary_markdown(summary: dict, title: str, notes: Iterable[str] = ()) -> st
     lines += ["", "Success: completed flights (Wilson 95 % interval). rms and max: 3-D "
               "position error, m, percentiles over the cell's flights (missions, inertia "
               "and seeds pooled).", "",
-              "| controller | plant | wind (m/s) | mass | flights | success | 95 % interval "
-              "| rms p50 | rms p90 | rms p99 | max p99 |",
-              "|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+              "| controller | plant | sensors | wind (m/s) | mass | flights | success "
+              "| 95 % interval | rms p50 | rms p90 | rms p99 | max p99 |",
+              "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     for c in summary["cells"]:
         lines.append(
-            f"| {c['controller']} | {c['plant']} | {c['wind_m_s']:g} | {c['mass_scale']:g} "
+            f"| {c['controller']} | {c['plant']} | {c['sensors']} | {c['wind_m_s']:g} "
+            f"| {c['mass_scale']:g} "
             f"| {c['flights']} | {100 * c['success_rate']:.1f} % "
             f"| {100 * c['success_low']:.1f}-{100 * c['success_high']:.1f} % "
             f"| {_f(c['rms_p50_m'])} | {_f(c['rms_p90_m'])} | {_f(c['rms_p99_m'])} "
             f"| {_f(c['max_p99_m'])} |")
     lines += ["", "## Lowest wind with a failed flight", "",
-              "| controller | plant | mass | failures from (m/s) |", "|---|---|---:|---:|"]
+              "| controller | plant | sensors | mass | failures from (m/s) |",
+              "|---|---|---|---:|---:|"]
     seen = set()
     for c in summary["cells"]:
-        k = (c["controller"], c["plant"], c["mass_scale"])
+        k = (c["controller"], c["plant"], c["sensors"], c["mass_scale"])
         if k in seen:
             continue
         seen.add(k)
         onset = c["failures_from_wind_m_s"]
-        lines.append(f"| {k[0]} | {k[1]} | {k[2]:g} | "
+        lines.append(f"| {k[0]} | {k[1]} | {k[2]} | {k[3]:g} | "
                      f"{'none failed' if onset is None else f'{onset:g}'} |")
     return "\n".join(lines) + "\n"

@@ -17,6 +17,7 @@ from autopilot.control.gains import Gains
 from autopilot.flight.flight import Flight
 from sim.environment import wind_from_speed
 from sim.params import SimParams
+from sim.sensor_params import SensorParams
 
 
 def with_conditions(params: SimParams, wind_m_s: float = 0.0, wind_dir_deg: float = 0.0,
@@ -52,11 +53,13 @@ def with_conditions(params: SimParams, wind_m_s: float = 0.0, wind_dir_deg: floa
 def flight_in_conditions(plant: str, controller: str, gains: Mapping[str, Gains],
                          params: SimParams, seed: int, wind_m_s: float = 0.0,
                          wind_dir_deg: float = 0.0, mass_scale: float | None = None,
-                         inertia_scale: float | None = None) -> Flight:
+                         inertia_scale: float | None = None,
+                         sensors: SensorParams | None = None) -> Flight:
     """A Flight as `autopilot fly` builds one: ``with_conditions(params, ...)`` and the
     gusts drawn from ``numpy.random.default_rng(seed)``; ``gains`` replaces the shipped
-    gains of the controllers it names.  Campaign flights and the tuner's acceptance
-    flights are built here, so they fly what `fly` flies."""
+    gains of the controllers it names; ``sensors`` None flies on the true state, else on
+    the filter's estimate from these sensors (as `fly --sensors`).  Campaign flights and
+    the tuner's acceptance flights are built here, so they fly what `fly` flies."""
     p = with_conditions(params, wind_m_s, wind_dir_deg, mass_scale, inertia_scale)
     return Flight(plant=plant, controller=controller, params=p, gains=dict(gains),
-                  rng=np.random.default_rng(seed))
+                  rng=np.random.default_rng(seed), sensors=sensors)
