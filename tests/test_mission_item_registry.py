@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from gcs.mission_plan import item_summary
 
 from autopilot.flight.navigator import Navigator
 from autopilot.mission.codec import mav_items_to_mission, mission_to_mav_items
@@ -35,6 +34,7 @@ from autopilot.mission.yaml_check import Place, read_non_negative, read_number
 from autopilot.mission.yaml_dump import dump_mission
 from autopilot.mission.yaml_file import parse_mission
 from autopilot.mission.yaml_text import parse_yaml_text
+from gcs.files.mission_plan import item_summary
 
 CMD_USER_1 = 31010
 """MAV_CMD_USER_1: free for a vehicle's own commands."""
