@@ -33,8 +33,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from autopilot.flight.fly import default_time_limit  # noqa: E402
 from autopilot.link.signing_key import load_signing_key  # noqa: E402
+from autopilot.mission.flight_time import default_time_limit  # noqa: E402
 from autopilot.mission.yaml_file import load_mission  # noqa: E402
 from gcs.cli.launch import stop  # noqa: E402
 from gcs.link.vehicle_link import VehicleLink  # noqa: E402

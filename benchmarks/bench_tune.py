@@ -179,7 +179,7 @@ def bench_stage(iterations: int, runs: int, with_robust: bool, compare: bool) ->
                 walls = []
                 for _ in range(runs):
                     s = TuneSettings(ctrl, stages=("inner",), robust_plants=robust,
-                                     ceilings=ceil, max_widenings=0,
+                                     ceilings=ceil, max_widenings=0, objective="paper",
                                      pso=PsoSettings(swarm_size=SWARM,
                                                      max_iterations=iterations))
                     t0 = time.perf_counter()
@@ -229,6 +229,7 @@ def child_stage(ctrl: str, iterations: int, prime: str) -> dict[str, object]:
 
     def settings(n: int) -> TuneSettings:
         return TuneSettings(ctrl, stages=("inner",), robust_plants=(), max_widenings=0,
+                            objective="paper",
                             pso=PsoSettings(swarm_size=SWARM, max_iterations=n))
 
     tune(settings(2), date="bench")  # compile (or load) every kernel the stage uses

@@ -10,7 +10,9 @@ from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
 from autopilot.mission.yaml_file import load_mission
-from autopilot.vehicle.vehicle import Mode, Vehicle, VehicleSettings
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.settings import VehicleSettings
+from autopilot.vehicle.vehicle import Vehicle
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 HOME = Home()

@@ -12,7 +12,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.control import registry
 from autopilot.control.gains import default_gains
 from autopilot.mavlink.mission_server import MissionServer
-from autopilot.mavlink.param_server import ParamServer, ParamSpec
+from autopilot.mavlink.param_server import ParamServer
+from autopilot.mavlink.param_spec import ParamSpec
 from autopilot.mavlink.params_table import param_specs
 from autopilot.mission.areas import FenceError
 from autopilot.mission.fence import fence_from_mav_items, rally_from_mav_items

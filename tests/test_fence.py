@@ -24,7 +24,8 @@ from autopilot.mission.areas import (
 )
 from autopilot.mission.model import Home
 from autopilot.vehicle.fence_monitor import FENCE_BREACH_MAXALT, FenceMonitor, recovery_mode
-from autopilot.vehicle.vehicle import Mode, Vehicle
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
 
 HOME = Home()
 ON = FenceSettings(enable=1)

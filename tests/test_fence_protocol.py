@@ -201,9 +201,9 @@ def test_autopilot_version_advertises_fence_and_rally():
 
 def test_uploads_reach_the_vehicle_and_arming_outside_is_refused_over_mavlink():
     from autopilot.mavlink.commands import RETRY_WINDOW_S
-    from autopilot.mavlink.mission_server import item_to_message
     from autopilot.mission.areas import Geofence as Fence
     from autopilot.mission.fence import fence_to_mav_items, rally_to_mav_items
+    from autopilot.mission.wire import item_to_message
     from tests.test_vehicle_protocol import PEER
     from tests.test_vehicle_protocol import Gcs as ProtoGcs
 

@@ -34,8 +34,9 @@ from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
-from autopilot.vehicle.mission import Plan
-from autopilot.vehicle.vehicle import MissionState, Mode, Vehicle
+from autopilot.vehicle.mission import MissionState, Plan
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
 from tests.test_mission_commands import at, cmd
 from tests.test_vehicle_protocol import Gcs, of
 

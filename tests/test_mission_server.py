@@ -7,8 +7,9 @@ import math
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.mavlink.mission_server import MissionServer, decode_item, item_to_message
+from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mission.mav_item import MavItem
+from autopilot.mission.wire import decode_item, item_to_message
 
 R = mavlink2  # MAV_MISSION_* result codes
 

@@ -8,8 +8,9 @@ import random
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.mavlink.mission_server import MissionServer, item_to_message
+from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mission.mav_item import MavItem
+from autopilot.mission.wire import item_to_message
 from gcs.protocol.mission_client import MissionDownload, MissionUpload
 
 R = mavlink2

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from autopilot.control.gains import Gains
-from autopilot.vehicle.vehicle import LandedState, MissionState, Mode, VehicleSettings
+from autopilot.vehicle.mission import MissionState
+from autopilot.vehicle.modes import LandedState, Mode
+from autopilot.vehicle.settings import VehicleSettings
 from tests.bare_vehicle import airborne, make, texts
 
 

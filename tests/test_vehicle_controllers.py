@@ -27,7 +27,8 @@ from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.params_table import apply_param, param_specs
 from autopilot.mavlink.vehicle_protocol import VehicleProtocol
 from autopilot.mission.model import Home
-from autopilot.vehicle.vehicle import Mode, Vehicle
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
 
 M = mavlink2
 PAIRS = [(a, b) for a in registry.names() for b in registry.names() if a != b]

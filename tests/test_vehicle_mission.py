@@ -14,7 +14,9 @@ import numpy as np
 from autopilot.mavlink.mission_bridge import MissionBridge
 from autopilot.mission.codec import home_item
 from autopilot.mission.mav_item import MavItem
-from autopilot.vehicle.vehicle import LandedState, MissionState, Mode, Vehicle
+from autopilot.vehicle.mission import MissionState
+from autopilot.vehicle.modes import LandedState, Mode
+from autopilot.vehicle.vehicle import Vehicle
 from tests.bare_vehicle import HOME, make, square_items, texts
 
 

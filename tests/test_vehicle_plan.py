@@ -20,7 +20,9 @@ from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.mission.yaml_file import load_mission
 from autopilot.vehicle.mission import MissionState, Plan
-from autopilot.vehicle.vehicle import Mode, Vehicle, VehicleSettings
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.settings import VehicleSettings
+from autopilot.vehicle.vehicle import Vehicle
 from tests.test_vehicle_protocol import Gcs, of, square_items
 
 HOME = Home()

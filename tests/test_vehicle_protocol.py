@@ -12,7 +12,6 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.flight.flight import Flight
-from autopilot.mavlink.mission_server import item_to_message
 from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.params_table import apply_param, gain_names, param_specs
 from autopilot.mavlink.vehicle_identity import CAPABILITIES
@@ -20,8 +19,10 @@ from autopilot.mavlink.vehicle_protocol import BROADCAST, VehicleProtocol
 from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.geo import deg_to_e7, local_to_global
 from autopilot.mission.model import Home
+from autopilot.mission.wire import item_to_message
 from autopilot.mission.yaml_file import load_mission
-from autopilot.vehicle.vehicle import LandedState, Mode, Vehicle
+from autopilot.vehicle.modes import LandedState, Mode
+from autopilot.vehicle.vehicle import Vehicle
 
 M = mavlink2
 HOME = Home()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from autopilot.mission.geo import deg_to_e7, local_to_global
-from autopilot.vehicle.vehicle import Mode
+from autopilot.vehicle.modes import Mode
 from tests.test_vehicle_protocol import HOME, Gcs, M, ack_result, hover, of, square_items
 
 # --------------------------------------------------------------------------- missions

@@ -14,7 +14,8 @@ from autopilot.mavlink.params_table import apply_param
 from autopilot.mavlink.telemetry import Telemetry
 from autopilot.mission.model import Home
 from autopilot.vehicle.ekf_check import ITERATIONS, EkfCheck, over_threshold
-from autopilot.vehicle.vehicle import Mode, Vehicle
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
 from sim.sensor_params import SensorParams
 
 HOME = Home()

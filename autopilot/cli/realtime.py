@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING
 
 from autopilot.link.transport import Message, UdpLinks
 from autopilot.mavlink.vehicle_protocol import BROADCAST, Outgoing, VehicleProtocol
-from autopilot.vehicle.vehicle import SEVERITY_CRITICAL
+from autopilot.vehicle.events import SEVERITY_CRITICAL
 
 if TYPE_CHECKING:
     from autopilot.flight.kernel_readiness import KernelReadiness

@@ -32,11 +32,8 @@ from autopilot.flight.closed_loop import (
 )
 from autopilot.flight.flight import Flight
 from autopilot.flight.navigator import NavEvent, Navigator, NavSettings
-from autopilot.flight.stepping import (  # noqa: F401  (constants re-exported for callers)
-    LAND_REST_S,
-    LAND_THRUST_FRACTION,
+from autopilot.flight.stepping import (
     MAX_CHUNK_S,
-    SLICE_S,
     advance_chunk,
 )
 from autopilot.metrics.tracking import tracking_metrics

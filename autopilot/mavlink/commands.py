@@ -31,7 +31,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.mavlink.streams import StreamScheduler, message_name
 from autopilot.mavlink.telemetry import Telemetry
 from autopilot.mission.geo import global_to_local
-from autopilot.vehicle.vehicle import SEVERITY_WARNING, Mode, Outcome, Vehicle
+from autopilot.vehicle.events import SEVERITY_WARNING, Outcome
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
 
 Message = mavlink2.MAVLink_message
 Client = tuple[int, int]

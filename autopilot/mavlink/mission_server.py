@@ -34,20 +34,15 @@ from autopilot.mission.fence import (
 )
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
-from autopilot.mission.wire import (  # noqa: F401  (re-exported for the protocol's users)
+from autopilot.mission.wire import (
     ACCEPTED,
     ALL_TYPES,
     FENCE,
     GLOBAL_FRAMES,
-    INT32_MAX,
-    INT32_MIN,
-    LOCAL_FRAMES,
     MAX_RETRIES,
     MISSION,
     RALLY,
     RETRY_INTERVAL_S,
-    SUPPORTED_FRAMES,
-    check_item,
     check_message,
     decode_item,
     item_to_message,

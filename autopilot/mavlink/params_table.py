@@ -32,7 +32,8 @@ from autopilot.control.layout import CHANNELS
 from autopilot.mavlink import params_ardupilot, params_battery, params_shaping, params_sim
 from autopilot.mavlink.param_spec import ParamSpec
 from autopilot.mavlink.params_fence import apply_fence_param, fence_param_specs
-from autopilot.vehicle.vehicle import Vehicle, VehicleSettings
+from autopilot.vehicle.settings import VehicleSettings
+from autopilot.vehicle.vehicle import Vehicle
 
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
 INT8 = mavlink2.MAV_PARAM_TYPE_INT8

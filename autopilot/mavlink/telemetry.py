@@ -54,8 +54,9 @@ from autopilot.mavlink.vehicle_identity import (
 )
 from autopilot.mission.geo import deg_to_e7, local_to_global
 from autopilot.mission.model import Home
+from autopilot.vehicle.mission import MissionState
 from autopilot.vehicle.modes import MISSION_MODES
-from autopilot.vehicle.vehicle import MissionState, Vehicle
+from autopilot.vehicle.vehicle import Vehicle
 from sim.params import P_SERVO_LIM, P_WMAX
 
 Message = mavlink2.MAVLink_message

@@ -47,12 +47,15 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.mavlink.commands import CommandHandler
 from autopilot.mavlink.misc_handlers import handle_misc
 from autopilot.mavlink.mission_bridge import MissionBridge
-from autopilot.mavlink.mission_server import FENCE, RALLY, MissionServer, decode_item
+from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.streams import DEFAULT_STREAM_HZ, StreamScheduler
 from autopilot.mavlink.telemetry import Telemetry
 from autopilot.mission.geo import global_to_local
-from autopilot.vehicle.vehicle import SEVERITY_WARNING, Mode, Vehicle
+from autopilot.mission.wire import FENCE, RALLY, decode_item
+from autopilot.vehicle.events import SEVERITY_WARNING
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
 
 Message = mavlink2.MAVLink_message
 BROADCAST: Final = None
