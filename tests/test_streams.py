@@ -34,7 +34,10 @@ def test_default_table_matches_design():
     assert DEFAULT_STREAM_HZ["VIBRATION"] == 4.0
     assert DEFAULT_STREAM_HZ["RC_CHANNELS"] == 4.0
     assert DEFAULT_STREAM_HZ["FENCE_STATUS"] == 1.0  # built only while FENCE_ENABLE is 1
-    assert len(DEFAULT_STREAM_HZ) == 19
+    # built only with realistic sensing
+    for name in ("RAW_IMU", "SCALED_PRESSURE", "SIMSTATE"):
+        assert DEFAULT_STREAM_HZ[name] == 4.0
+    assert len(DEFAULT_STREAM_HZ) == 22
     assert all(message_id(name) is not None for name in DEFAULT_STREAM_HZ)
     with pytest.raises(TypeError):
         DEFAULT_STREAM_HZ["ATTITUDE"] = 1.0  # type: ignore[index]

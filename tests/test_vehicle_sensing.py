@@ -129,3 +129,22 @@ def test_arming_without_a_gps_is_refused_as_arducopter_says_it():
     assert not out.ok and "PreArm: Need Position Estimate" in out.text
     apply_param(v, "SIM_GPS1_ENABLE", 1.0, {})
     assert v.arm(0.0).ok
+
+
+def test_raw_sensors_and_simstate_come_from_the_models_and_the_truth():
+    """RAW_IMU: the accelerometer reads about -1 g on z in a hover (mG), SCALED_PRESSURE
+    the standard atmosphere at home altitude plus the baro's height, SIMSTATE the truth;
+    with ideal sensing none of them is sent."""
+    v = hovering()
+    t = Telemetry(v, HOME)
+    imu = t.build("RAW_IMU")
+    assert imu.zacc == pytest.approx(-1000, abs=60) and abs(imu.xacc) < 120
+    baro = t.build("SCALED_PRESSURE")
+    alt = HOME.alt_m + v.flight.altitude_m
+    isa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588
+    assert baro.press_abs == pytest.approx(isa, abs=0.05)        # 0.05 hPa ~ 0.4 m
+    sim = t.build("SIMSTATE")
+    assert (sim.roll, sim.pitch, sim.yaw) == pytest.approx(v.flight.euler_rad, abs=1e-6)
+    assert sim.zacc == pytest.approx(-9.81, abs=0.5)
+    ideal = Telemetry(Vehicle(Flight(plant="full", controller="pid"), HOME), HOME)
+    assert [ideal.build(n) for n in ("RAW_IMU", "SCALED_PRESSURE", "SIMSTATE")] == [None] * 3

@@ -38,13 +38,16 @@ from autopilot.flight.closed_loop import (
 )
 from sim.jit import kernel
 from sim.layout import PLANT_FULL, PLANT_PAPER
-from sim.rigid_body import body_rates_to_euler_rates, euler_to_quat, quat_to_euler
-from sim.sensor_models import SAMPLE_GYRO, sensor_step
+from sim.rigid_body import body_rates_to_euler_rates, euler_to_quat, quat_rotate, quat_to_euler
+from sim.sensor_models import GRAVITY_M_S2, SAMPLE_GYRO, sensor_step
 
 # counters (int64): periods flown since the start, GPS period in control periods, lag,
 # the filter's period of its last fused GPS fix (-1: none yet)
 K_STEP, K_GPS_EVERY, K_LAG, K_LAST_GPS = 0, 1, 2, 3
 COUNTERS_SIZE = 4
+PREV_SIZE = 10
+"""``prev``: the true attitude quaternion (0:4) and velocity (4:7) at the end of the last
+period, and its true specific force in body axes (7:10, m/s/s)."""
 
 
 @kernel(inline=True)
@@ -82,7 +85,7 @@ def _run_sensed_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                      prev: np.ndarray, counters: np.ndarray, ratios: np.ndarray,
                      fused: np.ndarray, est_log: np.ndarray) -> None:
     """``closed_loop._run_closed_loop_body`` on estimates (module docstring).  ``prev``
-    (7): the true attitude quaternion and velocity at the start of the next period."""
+    (``PREV_SIZE``): the truth at the end of the last period."""
     n = ref.shape[0]
     meas = np.zeros(MEAS_SIZE)
     u = np.zeros(4)
@@ -114,6 +117,9 @@ def _run_sensed_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
         omega[0], omega[1], omega[2] = rx / dt_ctrl, ry / dt_ctrl, rz / dt_ctrl
         for j in range(3):
             accel[j] = (x[3 + j] - prev[4 + j]) / dt_ctrl
+        fx, fy, fz = quat_rotate(prev[0], -prev[1], -prev[2], -prev[3], accel[0], accel[1],
+                                 accel[2] - GRAVITY_M_S2)
+        prev[7], prev[8], prev[9] = fx, fy, fz
         row = samples[k % ring]
         sensor_step(sstate, prev[0:4], q_end, omega, x[0:3], x[3:6], accel, normals[i], sp,
                     dt_ctrl, (k + 1) % counters[K_GPS_EVERY] == 0, row)

@@ -22,6 +22,7 @@ from autopilot.flight.sensed_loop import (
     K_LAG,
     K_LAST_GPS,
     K_STEP,
+    PREV_SIZE,
 )
 from sim.sensor_models import (
     NORMALS_PER_STEP,
@@ -81,7 +82,7 @@ class SensingState:
         self.ekf_x = np.zeros(X_SIZE)
         self.ekf_P = np.zeros((D_SIZE, D_SIZE))
         self.nav = np.zeros(NAV_SIZE)
-        self.prev = np.zeros(7)
+        self.prev = np.zeros(PREV_SIZE)
         self.counters = np.zeros(COUNTERS_SIZE, dtype=np.int64)
         self.counters[K_GPS_EVERY] = gps_period_steps(self.sensors, self.dt_s)
         self.counters[K_LAG] = lag
@@ -138,6 +139,17 @@ class SensingState:
                 return (row[SAMPLE_GPS_POS:SAMPLE_GPS_POS + 3].copy(),
                         row[SAMPLE_GPS_VEL:SAMPLE_GPS_VEL + 3].copy())
         return None
+
+    def latest_sample(self) -> np.ndarray:
+        """The newest sample row (zeros before the first period)."""
+        k = int(self.counters[K_STEP])
+        return self.samples[(k - 1) % self.samples.shape[0]].copy() if k else \
+            np.zeros(self.samples.shape[1])
+
+    def true_specific_force(self) -> tuple[float, float, float]:
+        """The true specific force of the newest period (m/s/s, body FRD), what its
+        accelerometer sample measures before bias and noise."""
+        return float(self.prev[7]), float(self.prev[8]), float(self.prev[9])
 
     def body_rates(self) -> tuple[float, float, float]:
         """The newest gyro sample less the filter's bias (rad/s)."""

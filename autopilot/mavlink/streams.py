@@ -24,7 +24,9 @@ _EPS_S = 1e-9  # float slack so a step landing exactly on a slot counts as on ti
 # stream): ArduCopter's own SRn_* defaults are 0 Hz, and it streams them at the rate a
 # ground station asks for with REQUEST_DATA_STREAM, which DroneKit's connect() (rate=4)
 # and MAVProxy (streamrate 4) set to 4 Hz.  This vehicle ignores REQUEST_DATA_STREAM and
-# streams without being asked, so it sends them at those 4 Hz.
+# streams without being asked, so it sends them at those 4 Hz.  RAW_IMU, SCALED_PRESSURE
+# (its RAW_SENSORS stream) and SIMSTATE (SITL's) likewise, with realistic sensing only:
+# with ideal sensing there are no sensors, and they are not sent.
 DEFAULT_STREAM_HZ: Mapping[str, float] = MappingProxyType(
     {
         "HEARTBEAT": 1.0,
@@ -46,6 +48,9 @@ DEFAULT_STREAM_HZ: Mapping[str, float] = MappingProxyType(
         "VIBRATION": 4.0,
         "RC_CHANNELS": 4.0,
         "FENCE_STATUS": 1.0,
+        "RAW_IMU": 4.0,
+        "SCALED_PRESSURE": 4.0,
+        "SIMSTATE": 4.0,
     }
 )
 

@@ -14,19 +14,9 @@ While the vehicle boots (``vehicle.ready`` False: its flight kernels load), HEAR
 says ``MAV_STATE_BOOT``, EKF_STATUS_REPORT has only ``EKF_UNINITIALIZED`` set and
 LOCAL_POSITION_NED is not sent (ArduPilot sends none before its EKF has an origin).
 
-Messages of ArduPilot's that scripts and ground stations wait for:
-- EKF_STATUS_REPORT: a healthy EKF, as ArduPilot's autotest waits for (flags 831: attitude,
-  horizontal and vertical velocity, horizontal position relative and absolute, vertical
-  position absolute, predicted horizontal position relative and absolute), so DroneKit's
-  ``is_armable`` / ``ekf_ok`` hold disarmed and armed; small test-ratio "variances".
-- RC_CHANNELS: ArduPilot SITL's idle RC input (``AP_RCProtocol_UDP``'s defaults: 8
-  channels, sticks centred, throttle low, channel 5 and 8 high, 6 and 7 low), unused
-  channels UINT16_MAX and rssi 255 (unknown), as the MAVLink spec says.
-- VIBRATION (m/s/s): a small sensor-noise floor, more with the motors running, growing
-  with thrust in flight; no clipping.
-- PROTOCOL_VERSION (on request): MAVLink 2.0, 1.0 to 2.0 supported, hashes unknown (0).
-- FENCE_STATUS: only while FENCE_ENABLE is 1 (as ArduPilot's GCS_Fence), from the
-  vehicle's ``FenceMonitor``; a boundary breach wins over an altitude one in breach_type.
+What each message carries, and why (ArduPilot's EKF_STATUS_REPORT, RC_CHANNELS,
+VIBRATION, PROTOCOL_VERSION and FENCE_STATUS conventions; with realistic sensing the
+estimate and the sensor models, ``sensor_messages``), is in docs/vehicle/messages.md.
 """
 
 from __future__ import annotations
@@ -40,7 +30,12 @@ from autopilot.flight.filter_health import filter_health
 from autopilot.mavlink.battery import BATTERY_CELLS, Battery
 from autopilot.mavlink.extra_messages import ProtocolVersionMessage
 from autopilot.mavlink.mission_bridge import MissionBridge
-from autopilot.mavlink.sensor_messages import gps_raw_int_sensed
+from autopilot.mavlink.sensor_messages import (
+    gps_raw_int_sensed,
+    raw_imu,
+    scaled_pressure,
+    simstate,
+)
 from autopilot.mavlink.vehicle_identity import (
     CAPABILITIES,
     CONTROL_BITS,
@@ -130,6 +125,8 @@ class Telemetry:
             "EKF_STATUS_REPORT": self.ekf_status_report, "VIBRATION": self.vibration,
             "RC_CHANNELS": self.rc_channels,
             "FENCE_STATUS": self.fence_status,
+            "RAW_IMU": self.raw_imu, "SCALED_PRESSURE": self.scaled_pressure,
+            "SIMSTATE": self.simstate,
             "AUTOPILOT_VERSION": self.autopilot_version,
             "PROTOCOL_VERSION": self.protocol_version,
         }
@@ -321,6 +318,22 @@ class Telemetry:
         vel, pos_h, pos_v, compass = EKF_VARIANCES
         return self.mav.ekf_status_report_encode(EKF_HEALTHY_FLAGS, vel, pos_h, pos_v, compass,
                                                  0.0, 0.0)
+
+    def raw_imu(self) -> Message | None:
+        s = self.vehicle.flight.sensing
+        return None if s is None else raw_imu(self.mav, self.time_usec, s)
+
+    def scaled_pressure(self) -> Message | None:
+        s = self.vehicle.flight.sensing
+        return None if s is None else scaled_pressure(self.mav, self.time_boot_ms, s,
+                                                      self.home)
+
+    def simstate(self) -> Message | None:
+        f = self.vehicle.flight
+        if f.sensing is None:
+            return None
+        return simstate(self.mav, f.euler_rad, f.sensing.true_specific_force(),
+                        f.body_rates_rad_s, tuple(f.pos_ned.tolist()), self.home)
 
     def rc_channels(self) -> Message:
         unused = [UINT16_MAX] * (RC_CHANNELS_MAX - len(RC_IDLE_PWM))
