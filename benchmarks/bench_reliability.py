@@ -34,15 +34,15 @@ sys.path.insert(0, str(ROOT))
 from autopilot.mission.codec import mav_items_to_mission, mission_to_mav_items  # noqa: E402
 from autopilot.mission.model import Home  # noqa: E402
 from autopilot.mission.wire import MAX_RETRIES, RETRY_INTERVAL_S  # noqa: E402
-from tests.lossy_relay import DirectionStats, Impairment  # noqa: E402
-from tests.mavlink_fuzz import Fuzzer  # noqa: E402
-from tests.mission_over_loss import (  # noqa: E402
+from tests.support.lossy_relay import DirectionStats, Impairment  # noqa: E402
+from tests.support.mavlink_fuzz import Fuzzer  # noqa: E402
+from tests.support.mission_over_loss import (  # noqa: E402
     Lane,
     lawnmower,
     run_lanes,
     upload_and_download,
 )
-from tests.piloted import Piloted, hover_at  # noqa: E402
+from tests.support.piloted import Piloted, hover_at  # noqa: E402
 
 LOSS = Impairment(loss=0.3, duplicate=0.2, max_delay_s=0.001)
 HOME = Home()

@@ -1,4 +1,5 @@
-"""Suite-wide setup: compile the closed-loop kernels in the background.
+"""Suite-wide setup: compile the closed-loop kernels in the background; and the fixtures
+several test modules use.
 
 On an empty numba cache the twelve closed-loop entries take 10-20 s each to compile,
 about three minutes of a fresh test run, one after the other in whichever test needs
@@ -17,6 +18,8 @@ import subprocess
 import sys
 
 import pytest
+
+from tests.support.autopilot_process import Vehicle
 
 _WARMUP: list[subprocess.Popen] = []
 
@@ -40,3 +43,12 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
+
+
+@pytest.fixture
+def vehicle(tmp_path):
+    """A real `autopilot` process (``tests.support.autopilot_process.Vehicle``) in
+    ``tmp_path``, stopped at the end, which must exit 0."""
+    v = Vehicle(tmp_path)
+    yield v
+    assert v.stop() == 0

@@ -15,7 +15,7 @@ from autopilot.campaign.run import WARMUP_PLUGIN, run_campaign
 from autopilot.campaign.spec import load_campaign
 from autopilot.engine.batches import map_batches
 from autopilot.engine.cluster import dask_client
-from tests.dask_cluster import ROOT, WAIT_S, free_port, scheduler_and_worker
+from tests.support.dask_cluster import ROOT, WAIT_S, free_port, scheduler_and_worker
 
 CAMPAIGN = ROOT / "tests" / "data" / "campaign_small.yaml"
 TASK_S = 0.1  # many small batches: a killed worker surely holds one

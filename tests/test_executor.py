@@ -19,7 +19,7 @@ from autopilot.tuning.executor import (
     swarm_client,
 )
 from autopilot.tuning.pso import Bounds, PsoSettings, minimise
-from tests.dask_cluster import ROOT, WAIT_S
+from tests.support.dask_cluster import ROOT, WAIT_S
 
 
 def shifted_sphere(x: np.ndarray, shift: float = 0.0) -> np.ndarray:

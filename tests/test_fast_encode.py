@@ -186,7 +186,7 @@ def test_signed_broadcast_timestamps_increase_per_packet():
 def test_vehicle_streams_pack_as_pymavlink():
     """Every message the vehicle's telemetry builds, on the ground and flying (motors,
     targets and velocities non-zero), frames to pymavlink's bytes."""
-    from tests.test_vehicle_protocol import Gcs, hover
+    from tests.support.vehicle_protocol_gcs import Gcs, hover
 
     g = Gcs()
     g.run(0.5)

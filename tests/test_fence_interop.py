@@ -19,8 +19,8 @@ from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.model import Mission
 from autopilot.mission.plan_file import write_plan
-from tests.gcs_vehicle import free_udp_port
-from tests.test_interop import HOME, arm_when_ready, mavsdk_or_skip, start_autopilot, stop
+from tests.support.gcs_vehicle import free_udp_port
+from tests.support.interop import HOME, arm_when_ready, mavsdk_or_skip, start_autopilot, stop
 
 pytestmark = pytest.mark.interop
 

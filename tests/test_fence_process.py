@@ -10,13 +10,8 @@ from autopilot.mission.areas import FenceCircle, FencePolygon, Geofence, RallyPo
 from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.fence import fence_to_mav_items, rally_to_mav_items
 from autopilot.mission.mav_item import MavItem
-from tests.test_autopilot_process import (  # noqa: F401  (the fixture)
-    HOME,
-    ROOT,
-    Vehicle,
-    vehicle,
-)
-from tests.test_autopilot_process import mavutil as _mavutil
+from tests.support.autopilot_process import HOME, ROOT, Vehicle
+from tests.support.autopilot_process import mavutil as _mavutil
 
 MAV = _mavutil.mavlink
 REQUEST_MESSAGE = 512
@@ -62,7 +57,7 @@ def param(v: Vehicle, name: str) -> float:
     return v.wait("PARAM_VALUE", 5.0, lambda m: m.param_id == name).param_value
 
 
-def test_qgc_sequence_capabilities_upload_and_read_back(vehicle):  # noqa: F811
+def test_qgc_sequence_capabilities_upload_and_read_back(vehicle):
     v = vehicle
     assert v.command(REQUEST_MESSAGE, MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION) == 0
     caps = v.wait("AUTOPILOT_VERSION", 5.0).capabilities
@@ -98,7 +93,7 @@ def test_qgc_sequence_capabilities_upload_and_read_back(vehicle):  # noqa: F811
     assert download(v, FENCE) == [] and download(v, RALLY) == rally
 
 
-def test_altitude_fence_breach_over_mavlink_turns_to_rtl(vehicle):  # noqa: F811
+def test_altitude_fence_breach_over_mavlink_turns_to_rtl(vehicle):
     v = vehicle
     assert v.param_set("FENCE_ALT_MAX", 3.0) == 3.0
     assert v.param_set("FENCE_ENABLE", 1) == 1

@@ -14,7 +14,7 @@ from autopilot.mission.areas import FenceCircle, FencePolygon, RallyPoint
 from autopilot.mission.geo import local_to_global
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
-from tests.test_mission_server import Gcs, ack, mission, only
+from tests.support.mission_server_client import Gcs, ack, mission, only
 
 R = mavlink2
 FENCE, RALLY = 1, 2
@@ -204,8 +204,8 @@ def test_uploads_reach_the_vehicle_and_arming_outside_is_refused_over_mavlink():
     from autopilot.mission.areas import Geofence as Fence
     from autopilot.mission.fence import fence_to_mav_items, rally_to_mav_items
     from autopilot.mission.wire import item_to_message
-    from tests.test_vehicle_protocol import PEER
-    from tests.test_vehicle_protocol import Gcs as ProtoGcs
+    from tests.support.vehicle_protocol_gcs import PEER
+    from tests.support.vehicle_protocol_gcs import Gcs as ProtoGcs
 
     g = ProtoGcs()
 

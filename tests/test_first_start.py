@@ -13,7 +13,6 @@ import os
 import re
 import subprocess
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -25,10 +24,10 @@ from autopilot.flight.kernel_readiness import KernelReadiness, background_argv
 from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.yaml_file import load_mission
 from autopilot.vehicle.prearm import INITIALISING
-from tests.gcs_fake_links import LiveTransport
-from tests.gcs_fakes import FakeVehicle
-from tests.test_realtime import Clock, FakeLinks
-from tests.test_vehicle_protocol import MISSIONS, Gcs
+from tests.support.gcs_fake_links import LiveTransport
+from tests.support.gcs_fakes import FakeVehicle
+from tests.support.realtime_fakes import Clock, FakeLinks, StandInReadiness
+from tests.support.vehicle_protocol_gcs import MISSIONS, Gcs
 
 M = mavlink2
 ARM = M.MAV_CMD_COMPONENT_ARM_DISARM
@@ -85,36 +84,6 @@ def test_a_ready_vehicle_is_standby_and_arms():
 
 
 # -- the real-time loop's switch --------------------------------------------------------
-
-@dataclass
-class StandInReadiness:
-    """KernelReadiness's surface for the loop, switched by the test (no compile)."""
-
-    started_after: int | None = None
-    ready: set[str] = field(default_factory=set)
-    requested: list[str] = field(default_factory=list)
-    error: str = ""
-    lines: list[str] = field(default_factory=list)
-    links: FakeLinks | None = None
-
-    def start(self) -> None:
-        if self.started_after is None:
-            self.started_after = len(self.links.broadcasts)
-
-    def ready_for(self, controller: str) -> bool:
-        return controller in self.ready
-
-    def seconds_for(self, controller: str) -> float:
-        return 14.2
-
-    def request(self, controller: str) -> None:
-        if controller not in self.requested:
-            self.requested.append(controller)
-
-    def take_lines(self) -> list[str]:
-        out, self.lines = self.lines, []
-        return out
-
 
 def make_loop():
     gcs = Gcs()
@@ -231,8 +200,8 @@ def test_process_on_an_empty_cache_boots_serving_the_link_then_is_standby(tmp_pa
     """Ordering, not timing: the first HEARTBEAT says BOOT; while it does, a parameter
     download starts, a mission uploads and arming is refused with ArduPilot's text; then
     STANDBY after the "Kernels ready" STATUSTEXT, and arming works."""
-    from tests.test_autopilot_process import Vehicle as ProcessVehicle
-    from tests.test_autopilot_process import square_items
+    from tests.support.autopilot_process import Vehicle as ProcessVehicle
+    from tests.support.autopilot_process import square_items
 
     v = ProcessVehicle.__new__(ProcessVehicle)  # its __init__ waits for STANDBY
     _start_booting(v, tmp_path)
@@ -259,14 +228,14 @@ def test_process_on_an_empty_cache_boots_serving_the_link_then_is_standby(tmp_pa
 
 
 def _start_booting(v, tmp_path: Path) -> None:
-    """Start the process as ``tests.test_autopilot_process.Vehicle`` does, on an empty
+    """Start the process as ``tests.support.autopilot_process.Vehicle`` does, on an empty
     numba cache (``tmp_path / "numba"``), without waiting for it to be ready; no
     background warm-up."""
     import socket
 
     from pymavlink import mavutil
 
-    from tests.gcs_vehicle import free_udp_port
+    from tests.support.gcs_vehicle import free_udp_port
 
     v.port = free_udp_port()
     v.speedup = 20.0
@@ -303,7 +272,7 @@ class BootingVehicle(FakeVehicle):
 async def test_gcs_vehicle_panel_says_initialising_while_the_vehicle_boots():
     from gcs.link.vehicle_link import VehicleLink
     from gcs.ui.app import GcsApp
-    from tests.gcs_app_pilot import MISSIONS, SIZE, text_of, wait_until
+    from tests.support.gcs_app_pilot import MISSIONS, SIZE, text_of, wait_until
 
     vehicle = BootingVehicle()
     link = VehicleLink(transport=LiveTransport(vehicle))

@@ -28,9 +28,8 @@ from autopilot.mavlink.vehicle_protocol import VehicleProtocol
 from autopilot.mission.geo import global_to_local
 from autopilot.mission.model import Home
 from autopilot.vehicle.vehicle import Vehicle
-from tests.gcs_vehicle import free_port_range, free_udp_port
-from tests.test_first_start import StandInReadiness
-from tests.test_realtime import Clock, FakeLinks
+from tests.support.gcs_vehicle import free_port_range, free_udp_port
+from tests.support.realtime_fakes import Clock, FakeLinks, StandInReadiness
 
 M = mavlink2
 ARM = M.MAV_CMD_COMPONENT_ARM_DISARM

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from tests.gcs_vehicle import ROOT, Autopilot, free_udp_port, needs_autopilot
+from tests.support.gcs_vehicle import ROOT, Autopilot, free_udp_port, needs_autopilot
 
 pytestmark = [needs_autopilot, pytest.mark.timeout(240)]
 

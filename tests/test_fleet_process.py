@@ -31,7 +31,7 @@ from autopilot.mission.items.takeoff import Takeoff  # noqa: E402
 from autopilot.mission.items.waypoint import Waypoint  # noqa: E402
 from autopilot.mission.model import Home, Mission  # noqa: E402
 from gcs.cli.launch import stop as stop_process  # noqa: E402
-from tests.gcs_vehicle import free_port_range, free_udp_port  # noqa: E402
+from tests.support.gcs_vehicle import free_port_range, free_udp_port  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEEDUP = 10.0

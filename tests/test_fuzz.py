@@ -1,5 +1,5 @@
 """Fuzzing the real `autopilot` process: garbage and hostile MAVLink at a hovering vehicle
-(the packets: tests/mavlink_fuzz.py, what is sent, what is filtered out and why), and the
+(the packets: tests/support/mavlink_fuzz.py, what is sent, what is filtered out and why), and the
 fuzzer's own expectations checked against the specification (the manual's tables)."""
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from tests.mavlink_fuzz import (
+from tests.support.autopilot_process import GUIDED
+from tests.support.mavlink_fuzz import (
     BAD_MODES,
     MODES,
     PARAM_RANGES,
@@ -23,8 +24,7 @@ from tests.mavlink_fuzz import (
     spec_modes,
     spec_param_ranges,
 )
-from tests.piloted import Piloted, hover_at
-from tests.test_autopilot_process import GUIDED
+from tests.support.piloted import Piloted, hover_at
 
 R = mavlink2
 

@@ -19,7 +19,7 @@ from gcs.protocol.param_client import ParamEntry
 from gcs.ui.app import GcsApp
 from gcs.ui.widgets.braille import BrailleCanvas, Viewport
 from gcs.ui.widgets.mission_panel import item_states
-from tests.gcs_app_pilot import (
+from tests.support.gcs_app_pilot import (
     MISSIONS,
     REAL32,
     SIZE,
@@ -30,7 +30,7 @@ from tests.gcs_app_pilot import (
     text_of,
     wait_until,
 )
-from tests.gcs_fake_links import FakeLink
+from tests.support.gcs_fake_links import FakeLink
 
 try:
     import pytest_textual_snapshot  # noqa: F401 - provides the snap_compare fixture

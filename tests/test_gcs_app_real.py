@@ -10,7 +10,7 @@ from autopilot.vehicle.settings import VehicleSettings
 from gcs.link.vehicle_link import VehicleLink
 from gcs.ui.app import GcsApp
 from gcs.ui.screens.params import ParamsScreen
-from tests.gcs_app_pilot import (
+from tests.support.gcs_app_pilot import (
     MISSIONS,
     SIZE,
     START_S,
@@ -21,7 +21,7 @@ from tests.gcs_app_pilot import (
     text_of,
     wait_until,
 )
-from tests.gcs_vehicle import Autopilot, autopilot_available, free_udp_port, needs_autopilot
+from tests.support.gcs_vehicle import Autopilot, autopilot_available, free_udp_port, needs_autopilot
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ from textual.widgets._footer import FooterKey
 from gcs.link.events import SnapshotEvent
 from gcs.link.vehicle_link import VehicleLink
 from gcs.ui.app import GcsApp
-from tests.gcs_app_pilot import (
+from tests.support.gcs_app_pilot import (
     MISSIONS,
     SIZE,
     ask_to_start,
@@ -21,8 +21,8 @@ from tests.gcs_app_pilot import (
     text_of,
     wait_until,
 )
-from tests.gcs_fake_links import FakeLink, LiveTransport
-from tests.gcs_fakes import FakeVehicle
+from tests.support.gcs_fake_links import FakeLink, LiveTransport
+from tests.support.gcs_fakes import FakeVehicle
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from gcs.link.events import ParamEvent, PlanEvent, SnapshotEvent, TransferEvent
 from gcs.protocol.param_client import ParamEntry
 from gcs.ui.app import GcsApp
 from gcs.ui.screens.params import ParamsScreen
-from tests.gcs_app_pilot import (
+from tests.support.gcs_app_pilot import (
     MISSIONS,
     REAL32,
     SIZE,
@@ -21,7 +21,7 @@ from tests.gcs_app_pilot import (
     text_of,
     wait_until,
 )
-from tests.gcs_fake_links import FakeLink
+from tests.support.gcs_fake_links import FakeLink
 
 
 @pytest.fixture

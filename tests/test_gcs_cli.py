@@ -16,7 +16,7 @@ from autopilot.mission.items.land import Land
 from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.items.waypoint import Waypoint
 from gcs.cli.main import main
-from tests.gcs_vehicle import ROOT, Autopilot, autopilot_available, free_udp_port
+from tests.support.gcs_vehicle import ROOT, Autopilot, autopilot_available, free_udp_port
 
 MISSIONS = ROOT / "missions"
 

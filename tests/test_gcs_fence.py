@@ -15,7 +15,7 @@ from autopilot.mission.fence import (
 )
 from autopilot.mission.mav_item import MavItem
 from gcs.protocol.mission_client import MissionDownload, MissionUpload
-from tests.gcs_fenced_mission import FENCE, HOME, RALLY_POINTS, key
+from tests.support.gcs_fenced_mission import FENCE, HOME, RALLY_POINTS, key
 
 R = mavlink2
 
@@ -119,7 +119,7 @@ def test_fence_and_rally_round_trip_with_the_vehicles_server_over_loss(seed):
     """GCS state machines against ``autopilot.mavlink.mission_server`` (mission_type 1
     and 2 stored per type): 30 % loss, duplicates, reordering."""
     from autopilot.mavlink.mission_server import MissionServer
-    from tests.test_mission_transfer import LossyLink, run
+    from tests.support.lossy_memory_link import LossyLink, run
 
     server = MissionServer(home=HOME)
     if not hasattr(server, "stored"):

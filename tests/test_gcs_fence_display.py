@@ -20,10 +20,10 @@ from gcs.link.vehicle_link import VehicleLink
 from gcs.ui.app import GcsApp
 from gcs.ui.widgets.mission_panel import fence_line
 from gcs.ui.widgets.track_plot import FENCE_IN, FENCE_OUT, RALLY, fence_outlines
-from tests.gcs_app_pilot import press, text_of, wait_until
-from tests.gcs_fake_links import FakeLink, LiveTransport
-from tests.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
-from tests.gcs_fenced_mission import FENCE, HOME, ITEMS, MISSION, MISSIONS, RALLY_POINTS
+from tests.support.gcs_app_pilot import press, text_of, wait_until
+from tests.support.gcs_fake_links import FakeLink, LiveTransport
+from tests.support.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
+from tests.support.gcs_fenced_mission import FENCE, HOME, ITEMS, MISSION, MISSIONS, RALLY_POINTS
 
 R = mavlink2
 

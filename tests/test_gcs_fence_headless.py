@@ -12,9 +12,9 @@ from gcs.cli import headless
 from gcs.cli.main import main
 from gcs.files.mission_plan import build_plan
 from gcs.link.vehicle_link import VehicleLink
-from tests.gcs_fake_links import LiveTransport
-from tests.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
-from tests.gcs_fenced_mission import ITEMS, MISSION
+from tests.support.gcs_fake_links import LiveTransport
+from tests.support.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
+from tests.support.gcs_fenced_mission import ITEMS, MISSION
 
 R = mavlink2
 

@@ -15,9 +15,9 @@ from autopilot.mission.model import Home, Mission
 from gcs.files.mission_plan import build_plan
 from gcs.link.events import LogEvent, TransferEvent
 from gcs.link.vehicle_link import VehicleLink
-from tests.gcs_fake_links import FakeTransport
-from tests.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
-from tests.gcs_fenced_mission import FENCE, MISSION, RALLY_POINTS, key
+from tests.support.gcs_fake_links import FakeTransport
+from tests.support.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
+from tests.support.gcs_fenced_mission import FENCE, MISSION, RALLY_POINTS, key
 
 R = mavlink2
 

@@ -16,9 +16,9 @@ from gcs.files.flight_log import load_tlog_track
 from gcs.link.events import FleetEvent, LogEvent, SnapshotEvent
 from gcs.link.fleet_link import FleetLink
 from gcs.ui.app import GcsApp
-from tests.gcs_app_pilot import MISSIONS, SIZE, press, text_of, wait_until
-from tests.gcs_fake_links import FakeTransport, FleetTransport
-from tests.gcs_fakes import FakeVehicle
+from tests.support.gcs_app_pilot import MISSIONS, SIZE, press, text_of, wait_until
+from tests.support.gcs_fake_links import FakeTransport, FleetTransport
+from tests.support.gcs_fakes import FakeVehicle
 
 R = mavlink2
 SQUARE = "missions/square.yaml"

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from tests.gcs_vehicle import ROOT
+from tests.support.gcs_vehicle import ROOT
 
 FORBIDDEN = ("numba", "sim", "autopilot.flight", "autopilot.control", "autopilot.vehicle",
              "autopilot.mavlink", "autopilot.tuning", "autopilot.cli")

@@ -11,8 +11,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from gcs.files.tlog import read_tlog
 from gcs.link.events import SnapshotEvent
-from tests.gcs_fakes import MODES
-from tests.gcs_link_rig import Rig
+from tests.support.gcs_fakes import MODES
+from tests.support.gcs_link_rig import Rig
 
 R = mavlink2
 

@@ -15,8 +15,8 @@ from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.model import Mission
 from gcs.files.mission_plan import build_plan, planned_path
 from gcs.link.events import PlanEvent, TransferEvent
-from tests.gcs_fakes import MODES
-from tests.gcs_link_rig import MISSIONS, Rig
+from tests.support.gcs_fakes import MODES
+from tests.support.gcs_link_rig import MISSIONS, Rig
 
 R = mavlink2
 

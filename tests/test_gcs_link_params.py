@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from gcs.link.events import ParamEvent
-from tests.gcs_link_rig import Rig
+from tests.support.gcs_link_rig import Rig
 
 
 @pytest.fixture

@@ -9,8 +9,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.mission.interchange import load_any_mission
 from gcs.files.mission_plan import build_plan
-from tests.gcs_fakes import MODES
-from tests.gcs_link_rig import MISSIONS, Rig
+from tests.support.gcs_fakes import MODES
+from tests.support.gcs_link_rig import MISSIONS, Rig
 
 R = mavlink2
 

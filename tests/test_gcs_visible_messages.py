@@ -18,9 +18,9 @@ import time
 import pytest
 from pymavlink.generator.mavcrc import x25crc
 
-from tests.test_autopilot_process import ARM, GUIDED, SET_MODE, TAKEOFF
-from tests.test_autopilot_process import Vehicle as VehicleProcess
-from tests.test_vehicle_protocol import Gcs, M, ack_result, of
+from tests.support.autopilot_process import ARM, GUIDED, SET_MODE, TAKEOFF
+from tests.support.autopilot_process import Vehicle as VehicleProcess
+from tests.support.vehicle_protocol_gcs import Gcs, M, ack_result, of
 
 # ArduPilot's EKF_STATUS_FLAGS (ardupilotmega.xml)
 EKF_ATTITUDE, EKF_VELOCITY_HORIZ, EKF_VELOCITY_VERT = 1, 2, 4

@@ -24,7 +24,7 @@ from autopilot.mission.model import Home
 from autopilot.mission.plan_file import read_plan, write_plan
 from autopilot.mission.wpl_file import read_wpl, write_wpl
 from autopilot.mission.yaml_file import load_mission
-from tests.test_mission_codec import (
+from tests.support.mission_cases import (
     ALL_ITEMS,
     HOME,
     MISSIONS,

@@ -23,54 +23,13 @@ import pytest
 
 from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.geo import global_to_local, local_to_global
-from autopilot.mission.model import Home
 from autopilot.mission.wpl_file import write_wpl
 from autopilot.mission.yaml_file import load_mission
 from gcs.cli.launch import stop as stop_process
-from tests.gcs_vehicle import free_udp_port
+from tests.support.gcs_vehicle import free_udp_port
+from tests.support.interop import HOME, ROOT, arm_when_ready, mavsdk_or_skip, start_autopilot, stop
 
 pytestmark = pytest.mark.interop
-ROOT = Path(__file__).resolve().parent.parent
-HOME = Home()
-
-
-def start_autopilot(*outs: int, speedup: float = 10.0) -> subprocess.Popen:
-    args = [sys.executable, "-m", "autopilot.cli", "--speedup", str(speedup)]
-    for port in outs:
-        args += ["--out", f"udpout:127.0.0.1:{port}"]
-    return subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-
-
-def stop(proc: subprocess.Popen) -> int:
-    stop_process(proc, 10.0)
-    return proc.returncode
-
-
-def mavsdk_or_skip():
-    """Skip the calling test unless MAVSDK-Python 4.x is installed."""
-    if importlib.util.find_spec("mavsdk") is None:
-        pytest.skip("MAVSDK-Python is not installed (pip install -e '.[interop]')")
-    try:
-        import mavsdk.asyncio  # noqa: F401  (the 4.x native binding)
-    except ImportError:
-        pytest.skip("needs MAVSDK-Python 4.x (the native binding with mavsdk.asyncio)")
-
-
-async def arm_when_ready(action, timeout_s: float = 120.0) -> None:
-    """Arm once the vehicle allows it (it refuses "System not initialised" while its
-    flight kernels load), as a ground station waits for its pre-arm checks."""
-    from mavsdk.asyncio.plugins.action import ActionError
-
-    end = time.monotonic() + timeout_s
-    while True:
-        try:
-            await action.arm()
-            return
-        except ActionError:
-            if time.monotonic() > end:
-                raise
-            await asyncio.sleep(0.5)
 
 
 async def test_mavsdk_uploads_arms_flies_and_finishes_a_mission():

@@ -13,7 +13,7 @@ from collections import Counter
 
 import pytest
 
-from tests.lossy_relay import (
+from tests.support.lossy_relay import (
     TO_CLIENT,
     TO_VEHICLE,
     FakeTimeLink,

@@ -22,7 +22,6 @@ from autopilot.mission.codec import (
     mission_to_mav_items,
 )
 from autopilot.mission.file_error import MissionFileError
-from autopilot.mission.geo import deg_to_e7, local_to_global
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.items.change_speed import ChangeSpeed
 from autopilot.mission.items.command import PAYLOAD_COMMANDS, Command
@@ -39,35 +38,17 @@ from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.mav_frames import MissionCodecError
 from autopilot.mission.mav_item import MavItem
-from autopilot.mission.model import Home, Mission
+from autopilot.mission.model import Mission
 from autopilot.mission.plan_file import read_plan, write_plan
 from autopilot.mission.wire import check_item
 from autopilot.mission.wpl_file import read_wpl, write_wpl
 from autopilot.mission.yaml_dump import dump_mission
 from autopilot.mission.yaml_file import parse_mission
 from autopilot.mission.yaml_text import parse_yaml_text
-from tests.test_mission_server import Gcs, ack
+from tests.support.mission_command_items import HOME, MIS, REL, at, cmd
+from tests.support.mission_server_client import Gcs, ack
 
 M = mavlink2
-HOME = Home()
-REL = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-MIS = M.MAV_FRAME_MISSION
-
-
-def at(seq: int, command: int, north: float, east: float, alt: float, *params: float
-       ) -> MavItem:
-    """An item at a local point (m), in GLOBAL_RELATIVE_ALT_INT as QGroundControl sends."""
-    lat, lon = local_to_global(north, east, HOME)
-    p = list(params) + [0.0] * (4 - len(params))
-    return MavItem(seq=seq, frame=REL, command=command, param1=p[0], param2=p[1],
-                   param3=p[2], param4=p[3], x=deg_to_e7(lat), y=deg_to_e7(lon), z=alt)
-
-
-def cmd(seq: int, command: int, *params: float) -> MavItem:
-    """A position-less command (MAV_FRAME_MISSION), params 1-7 (5, 6 as integers)."""
-    p = list(params) + [0.0] * (7 - len(params))
-    return MavItem(seq=seq, frame=MIS, command=command, param1=p[0], param2=p[1],
-                   param3=p[2], param4=p[3], x=int(p[4]), y=int(p[5]), z=p[6])
 
 
 def survey_items() -> list[MavItem]:

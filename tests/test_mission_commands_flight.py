@@ -37,8 +37,8 @@ from autopilot.mission.model import Home, Mission
 from autopilot.vehicle.mission import MissionState, Plan
 from autopilot.vehicle.modes import Mode
 from autopilot.vehicle.vehicle import Vehicle
-from tests.test_mission_commands import at, cmd
-from tests.test_vehicle_protocol import Gcs, of
+from tests.support.mission_command_items import at, cmd
+from tests.support.vehicle_protocol_gcs import Gcs, of
 
 M = mavlink2
 HOME = Home()

@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.link.peers import PeerPolicy, PeerTable
 from autopilot.link.transport import UdpLinks
-from tests.raw_gcs import Raw, gcs_heartbeat, ping
+from tests.support.raw_gcs import Raw, gcs_heartbeat, ping
 
 KEY = bytes(range(32))
 

@@ -25,7 +25,7 @@ from autopilot.cli.options import OptionError
 from autopilot.cli.realtime import DEFAULT_MAX_CATCHUP_S
 from autopilot.cli.run_endpoints import endpoints_from_args
 from gcs.cli.launch import stop as stop_process
-from tests.raw_gcs import Raw, gcs_heartbeat, ping
+from tests.support.raw_gcs import Raw, gcs_heartbeat, ping
 
 ROOT = Path(__file__).resolve().parent.parent
 TELEMETRY = {"ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "SYS_STATUS",

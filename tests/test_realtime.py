@@ -14,46 +14,7 @@ from autopilot.mavlink.params_table import param_specs
 from autopilot.mavlink.vehicle_protocol import VehicleProtocol
 from autopilot.mission.model import Home
 from autopilot.vehicle.vehicle import Vehicle
-
-
-class FakeLinks:
-    """UdpLinks stand-in: queued incoming messages, recorded outgoing ones."""
-
-    def __init__(self) -> None:
-        self.incoming: list = []
-        self.broadcasts: list = []
-        self.sent: list = []
-        self.receive_times: list = []
-        self.also: list = []
-
-    def filenos(self) -> tuple[int, ...]:
-        return ()
-
-    def receive(self, now_s: float | None = None) -> list:
-        self.receive_times.append(now_s)
-        out, self.incoming = self.incoming, []
-        return out
-
-    def trusted(self, msg) -> bool:
-        return True
-
-    def broadcast(self, msg, also=None) -> int:
-        self.broadcasts.append(msg)
-        if also is not None:
-            self.also.append((also, msg))
-        return 1
-
-    def send(self, peer, msg) -> bool:
-        self.sent.append((peer, msg))
-        return True
-
-
-class Clock:
-    def __init__(self) -> None:
-        self.t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
+from tests.support.realtime_fakes import Clock, FakeLinks
 
 
 def make(speedup: float = 1.0):

@@ -2,12 +2,13 @@
 
 Three kinds of rig:
 - the vehicle's and the GCS's mission protocol handlers over a ``FakeTimeLink`` on fake
-  time (tests/mission_over_loss.py), fully reproducible from a seed;
-- ``tests.gcs_vehicle.Autopilot`` behind a ``tests.lossy_relay.LossyRelay``, driven by the
-  ground station's own code (``gcs.protocol.mission_client`` state machines over
-  ``UdpLinks``, or a whole ``gcs.link.vehicle_link.VehicleLink``);
-- ``tests.piloted.Piloted`` (a pymavlink connection) for byte-level hostile input and
-  failsafes.
+  time (tests/support/mission_over_loss.py), fully reproducible from a seed;
+- ``tests.support.gcs_vehicle.Autopilot`` behind a
+  ``tests.support.lossy_relay.LossyRelay``, driven by the ground station's own code
+  (``gcs.protocol.mission_client`` state machines over ``UdpLinks``, or a whole
+  ``gcs.link.vehicle_link.VehicleLink``);
+- ``tests.support.piloted.Piloted`` (a pymavlink connection) for byte-level hostile input
+  and failsafes.
 Fuzzing is in test_fuzz, signing in test_signing_process.  Unit-level robustness
 (handlers with scripted messages and fake time) lives in test_mission_server,
 test_mission_transfer, test_param_server, test_transport, test_vehicle and
@@ -34,11 +35,11 @@ from autopilot.mission.yaml_dump import dump_mission
 from autopilot.mission.yaml_file import load_mission
 from gcs.link.events import SnapshotEvent
 from gcs.link.vehicle_link import VehicleLink
-from tests.gcs_vehicle import Autopilot
-from tests.lossy_relay import Impairment, LossyRelay
-from tests.mission_over_loss import Lane, lawnmower, run_lanes, upload_and_download
-from tests.piloted import Piloted, hover_at
-from tests.test_autopilot_process import GUIDED, ROOT, square_items
+from tests.support.autopilot_process import GUIDED, ROOT, square_items
+from tests.support.gcs_vehicle import Autopilot
+from tests.support.lossy_relay import Impairment, LossyRelay
+from tests.support.mission_over_loss import Lane, lawnmower, run_lanes, upload_and_download
+from tests.support.piloted import Piloted, hover_at
 
 R = mavlink2
 RTL = 6
@@ -70,10 +71,10 @@ def assert_same_items(got: list[MavItem], want: list[MavItem]) -> None:
 # At 30 % loss each way a request/item round trip fails about half the time, so the
 # spec's usual 5 retries per item would give up on ~1 item in 57.  The shipped policy
 # (autopilot.mission.wire: 32 retries per item, every 0.25 s, at both ends) is what is
-# tested here.  Each run's seed names its loss pattern (tests/lossy_relay.py: one
+# tested here.  Each run's seed names its loss pattern (tests/support/lossy_relay.py: one
 # generator per direction, seeded by the run's seed).
 #
-# On fake time (tests/mission_over_loss.py) the vehicle's and the GCS's protocol handlers
+# On fake time (tests/support/mission_over_loss.py) the vehicle's and the GCS's protocol handlers
 # run the shipped 0.25 s x 32 as it is, all 20 seeds in about 2 s, reproducibly.  Through
 # the real process the run takes ~60 link seconds per direction, so CI runs two seeds
 # at speedup 10 (~12 s of wall each); benchmarks/bench_reliability.py runs all 20.

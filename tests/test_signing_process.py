@@ -13,9 +13,9 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.link.signing_key import load_signing_key
-from tests.gcs_vehicle import Autopilot, free_udp_port
-from tests.piloted import Piloted
-from tests.test_autopilot_process import ARM, GUIDED, ROOT, SET_MODE
+from tests.support.autopilot_process import ARM, GUIDED, ROOT, SET_MODE
+from tests.support.gcs_vehicle import Autopilot, free_udp_port
+from tests.support.piloted import Piloted
 
 R = mavlink2
 

@@ -22,7 +22,7 @@ from autopilot.engine.cluster import dask_client
 from autopilot.tuning.executor import WARMUP_PLUGIN
 from autopilot.tuning.pso import PsoProgress, PsoSettings
 from autopilot.tuning.tune import TuneResult, TuneSettings, tune
-from tests.dask_cluster import ROOT, WAIT_S, free_port, scheduler_and_worker
+from tests.support.dask_cluster import ROOT, WAIT_S, free_port, scheduler_and_worker
 
 SHORT = TuneSettings("pid", pso=PsoSettings(swarm_size=7, max_iterations=4), seed=11)
 """Both stages, robustness on the full plant, ceilings on; 7 particles split unevenly."""

@@ -12,7 +12,7 @@ from autopilot.control.gains import Gains
 from autopilot.vehicle.mission import MissionState
 from autopilot.vehicle.modes import LandedState, Mode
 from autopilot.vehicle.settings import VehicleSettings
-from tests.bare_vehicle import airborne, make, texts
+from tests.support.bare_vehicle import airborne, make, texts
 
 
 def test_initial_state_is_idle_on_the_ground():

@@ -17,7 +17,7 @@ from autopilot.mission.mav_item import MavItem
 from autopilot.vehicle.mission import MissionState
 from autopilot.vehicle.modes import LandedState, Mode
 from autopilot.vehicle.vehicle import Vehicle
-from tests.bare_vehicle import HOME, make, square_items, texts
+from tests.support.bare_vehicle import HOME, make, square_items, texts
 
 
 def reached_seqs(v: Vehicle, m: MissionBridge) -> list[int]:

@@ -23,7 +23,7 @@ from autopilot.vehicle.mission import MissionState, Plan
 from autopilot.vehicle.modes import Mode
 from autopilot.vehicle.settings import VehicleSettings
 from autopilot.vehicle.vehicle import Vehicle
-from tests.test_vehicle_protocol import Gcs, of, square_items
+from tests.support.vehicle_protocol_gcs import Gcs, of, square_items
 
 HOME = Home()
 MISSIONS = __import__("pathlib").Path(__file__).resolve().parent.parent / "missions"

@@ -1,5 +1,5 @@
 """The vehicle's MAVLink glue flying: missions and guided targets from a scripted ground
-station (``tests.test_vehicle_protocol.Gcs``) on fake (simulated) time, no sockets."""
+station (``tests.support.vehicle_protocol_gcs.Gcs``) on fake (simulated) time, no sockets."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 
 from autopilot.mission.geo import deg_to_e7, local_to_global
 from autopilot.vehicle.modes import Mode
-from tests.test_vehicle_protocol import HOME, Gcs, M, ack_result, hover, of, square_items
+from tests.support.vehicle_protocol_gcs import HOME, Gcs, M, ack_result, hover, of, square_items
 
 # --------------------------------------------------------------------------- missions
 

@@ -31,7 +31,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 # parameter names, ranges and modes are read from the manual's tables, so the fuzz run
 # checks the code against what the manual promises.
 C = mavlink2
-VEHICLE_DOCS = Path(__file__).resolve().parent.parent / "docs" / "vehicle"
+VEHICLE_DOCS = Path(__file__).resolve().parents[2] / "docs" / "vehicle"
 PARAMETERS_PAGE = VEHICLE_DOCS / "parameters.md"
 MODES_PAGE = VEHICLE_DOCS / "modes.md"
 PARAMETERS_HEADING = "## The parameter table"

@@ -18,7 +18,7 @@ from gcs.protocol.vehicle_state import Snapshot
 from gcs.ui.app import GcsApp
 from gcs.ui.screens.confirm import ConfirmScreen
 
-MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 SIZE = (170, 48)
 """The terminal the app runs in (columns, rows)."""
 REAL32 = 9

@@ -33,8 +33,8 @@ from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.mission.wire import MAX_RETRIES, RETRY_INTERVAL_S
 from gcs.protocol.mission_client import MissionDownload, MissionUpload
-from tests.gcs_vehicle import Autopilot
-from tests.lossy_relay import (
+from tests.support.gcs_vehicle import Autopilot
+from tests.support.lossy_relay import (
     TO_CLIENT,
     TO_VEHICLE,
     DirectionStats,

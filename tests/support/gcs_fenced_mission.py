@@ -29,7 +29,7 @@ from autopilot.mission.model import Home, Mission
 HOME = Home(47.397742, 8.545594, 488.0)
 
 
-MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 
 FENCE = Geofence(

@@ -1,7 +1,7 @@
 """Fakes for the ground-station tests: the scripted vehicle (heartbeat, telemetry, commands,
 mission and parameter servers from ``autopilot.mavlink``), on the test's fake time. The
 transports that carry its packets to a link, and a fake link for the app, are
-``tests.gcs_fake_links``."""
+``tests.support.gcs_fake_links``."""
 
 from __future__ import annotations
 

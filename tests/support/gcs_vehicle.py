@@ -12,7 +12,7 @@ import pytest
 
 from gcs.cli.launch import stop as stop_process
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def autopilot_available() -> bool:

@@ -1,4 +1,4 @@
-"""``Piloted``: the real `autopilot` process (``tests.test_autopilot_process.Vehicle``)
+"""``Piloted``: the real `autopilot` process (``tests.support.autopilot_process.Vehicle``)
 with a benign ground station attached, for the end-to-end hostile-input, failsafe and
 signing tests and benchmarks/bench_reliability.py.
 
@@ -16,7 +16,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from tests.test_autopilot_process import Vehicle
+from tests.support.autopilot_process import Vehicle
 
 R = mavlink2
 SYNC_TIMEOUT_S = 60.0

@@ -14,7 +14,7 @@ from autopilot.vehicle.modes import Mode
 from autopilot.vehicle.settings import VehicleSettings
 from autopilot.vehicle.vehicle import Vehicle
 
-MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 HOME = Home()
 
 

@@ -1,7 +1,7 @@
 """Fakes around a real or a fake link for the ground-station tests: transports that hand
-a link's packets to scripted vehicles (``tests.gcs_fakes.FakeVehicle``) on the test's
-fake time or a live clock, one vehicle or several on one port, and ``FakeLink``, the
-link surface the app uses, recording calls."""
+a link's packets to scripted vehicles (``tests.support.gcs_fakes.FakeVehicle``) on the
+test's fake time or a live clock, one vehicle or several on one port, and ``FakeLink``,
+the link surface the app uses, recording calls."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from gcs.link.events import SnapshotEvent
 from gcs.protocol.vehicle_state import Snapshot
-from tests.gcs_fakes import FakeVehicle
+from tests.support.gcs_fakes import FakeVehicle
 
 R = mavlink2
 

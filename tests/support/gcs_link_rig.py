@@ -1,11 +1,12 @@
-"""A VehicleLink and a scripted vehicle (tests.gcs_fakes.FakeVehicle) on one fake clock."""
+"""A VehicleLink and a scripted vehicle (tests.support.gcs_fakes.FakeVehicle) on one fake
+clock."""
 
 from __future__ import annotations
 
 from gcs.link.events import LogEvent
 from gcs.link.vehicle_link import VehicleLink
-from tests.gcs_fake_links import FakeTransport
-from tests.gcs_fakes import FakeVehicle
+from tests.support.gcs_fake_links import FakeTransport
+from tests.support.gcs_fakes import FakeVehicle
 
 MISSIONS = "missions"
 """The shipped mission files (the tests run from the project root)."""
