@@ -68,14 +68,15 @@ def fly_batch(task: BatchTask) -> list[dict]:
             for f in task.flights]
 
 
-def compile_kernels() -> None:
-    """Fly a fraction of a second on every plant and controller, in a gusty wind, so
-    every kernel a campaign flight runs is compiled (or loaded from numba's cache)."""
+def compile_kernels(sensings: tuple[str, ...] = ("ideal",)) -> None:
+    """Fly a fraction of a second on every plant and controller, in a gusty wind, with
+    each of ``sensings``, so every kernel a campaign flight runs is compiled (or loaded
+    from numba's cache)."""
     mission = Mission("warm-up", (Takeoff(1.0),))
     params = with_conditions(SimParams(), 1.0, 0.0)
     for plant in PLANT_NAMES:
         for controller in registry.names():
-            for sensors in (None, SensorParams()):
+            for sensors in (SensorParams() if s == "realistic" else None for s in sensings):
                 flight = Flight(plant=plant, controller=controller, params=params,
                                 rng=np.random.default_rng(0), sensors=sensors)
                 fly_mission(mission, flight, max_time_s=0.05)

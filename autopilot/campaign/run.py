@@ -11,6 +11,7 @@ match bit for bit (every column but ``wall_s``).
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from collections.abc import Callable
@@ -97,10 +98,11 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, client: Client | No
     done = sum(len(r) for r in rows.values())
     pending = [t for t in tasks if t.index not in rows]
     compile_s: dict[str, float] = {}
+    warm = functools.partial(compile_kernels, campaign.sensors)
     if pending and client is None:
-        compile_s = {"local": timed(compile_kernels)}
+        compile_s = {"local": timed(warm)}
     elif pending:
-        compile_s = warm_up(client, compile_kernels, WARMUP_PLUGIN)
+        compile_s = warm_up(client, warm, WARMUP_PLUGIN)
     if progress is not None:  # first call: compiled, about to fly
         progress(done, total)
 
