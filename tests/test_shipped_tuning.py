@@ -15,7 +15,7 @@ from autopilot.control import registry
 from autopilot.control.gains import default_gains
 
 MIN_SEEDS = 5
-AT_BOUND = 0.01  # within 1 % of a bound counts as on it (the definition)
+AT_BOUND = 0.01  # within 1 % of a bound counts as on it
 
 
 def final_ranges(controller: str) -> dict[str, list[float]]:
