@@ -56,8 +56,9 @@ def reference(tmp_path_factory) -> dict:
     Why: a process that compiles the fast-math kernels itself and one that loads them
     from the cache run different machine code (here the full plant's ITAE differs in the
     last bits: 14.470973480136994 against ...987 for the PID hand gains' inner stage),
-    so "the same build" means "loaded from the same cache".  This process never runs a kernel: the Dask path evaluates everything,
-    the starting cost included, on the workers.
+    so "the same build" means "loaded from the same cache".  This process never runs a
+    kernel: the Dask path evaluates everything, the starting cost included, on the
+    workers.
     """
     path = tmp_path_factory.mktemp("reference") / "reference.pickle"
     code = f"from tests.test_tune_dask import write_reference; write_reference({str(path)!r})"
