@@ -100,6 +100,18 @@ def pack_sensor_params(p: SensorParams) -> np.ndarray:
     return np.array([float(getattr(p, name)) for name in SENSOR_FIELDS])
 
 
+SENSINGS = ("ideal", "realistic")
+"""What a flight's controllers fly on: the true state, or these models and the filter."""
+
+
+def sensing_params(name: str) -> SensorParams | None:
+    """None for "ideal", the default ``SensorParams()`` for "realistic"; ValueError
+    otherwise."""
+    if name not in SENSINGS:
+        raise ValueError(f"unknown sensing '{name}' (ideal or realistic)")
+    return None if name == "ideal" else SensorParams()
+
+
 def gps_lag_periods(p: SensorParams, control_dt_s: float) -> int:
     """The GPS lag in whole control periods (at least 1): how far the filter runs behind."""
     return max(1, int(round(p.gps_lag_s / control_dt_s)))

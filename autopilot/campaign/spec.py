@@ -35,10 +35,9 @@ from autopilot.mission.yaml_check import (
 from autopilot.mission.yaml_text import read_yaml_file
 from sim.layout import PLANT_NAMES
 from sim.params import SimParams, load_sim_params
+from sim.sensor_params import SENSINGS
 
 FORMAT_VERSION = 1
-SENSING = ("ideal", "realistic")
-"""The ``sensors`` axis' values."""
 TOP_KEYS = ("version", "name", "description", "missions", "controllers", "plants",
             "sensors", "wind_m_s", "wind_dir_deg", "mass_scale", "inertia_scale", "seeds", "gains",
             "sim_params", "max_time_s")
@@ -211,7 +210,7 @@ def parse_campaign(data: Any, source: str, base: Path | None = None) -> Campaign
     name = read_string(ctx, data, "name", required=True)
     controllers = _names(ctx, data, "controllers", registry.names(), "controller")
     plants = _names(ctx, data, "plants", tuple(PLANT_NAMES), "plant")
-    sensors = (_names(ctx, data, "sensors", SENSING, "sensing") if "sensors" in data
+    sensors = (_names(ctx, data, "sensors", SENSINGS, "sensing") if "sensors" in data
                else ("ideal",))
     winds = _entries(ctx, data, "wind_m_s", lambda v: v >= 0.0, ">= 0 m/s")
     mass = _entries(ctx, data, "mass_scale", lambda v: v > 0.0, "> 0", default=[1.0])

@@ -14,7 +14,7 @@ from autopilot.flight.conditions import with_conditions
 from autopilot.flight.flight import Flight
 from sim.params import SimParams, load_sim_params
 from sim.sensor_file import load_sensor_params
-from sim.sensor_params import SensorParams
+from sim.sensor_params import SENSINGS, SensorParams, sensing_params
 
 
 class OptionError(ValueError):
@@ -36,9 +36,6 @@ def add_sim_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (gusts)")
 
 
-SENSING_CHOICES = ("ideal", "realistic")
-
-
 def add_sensors_option(parser: argparse.ArgumentParser, default: str) -> None:
     """--sensors ideal|realistic|FILE with the command's own default."""
     parser.add_argument("--sensors", default=default, metavar="ideal|realistic|FILE",
@@ -51,10 +48,8 @@ def add_sensors_option(parser: argparse.ArgumentParser, default: str) -> None:
 def sensors_from_args(args: argparse.Namespace) -> SensorParams | None:
     """None for --sensors ideal, else the sensors (OptionError for a bad file)."""
     choice = getattr(args, "sensors", "ideal") or "ideal"
-    if choice == "ideal":
-        return None
-    if choice == "realistic":
-        return SensorParams()
+    if choice in SENSINGS:
+        return sensing_params(choice)
     try:
         return load_sensor_params(choice)
     except FileNotFoundError:

@@ -15,6 +15,7 @@ import numpy as np
 
 from autopilot.estimation.ekf import D_SIZE, X_SIZE, ekf_init
 from autopilot.estimation.ekf_step import ekf_step
+from autopilot.estimation.output_predictor import rotation_between
 from sim.rigid_body import euler_to_quat
 from sim.sensor_models import (
     NORMALS_PER_STEP,
@@ -39,26 +40,6 @@ class Truth:
     dt_s: float
 
 
-def quat_conj_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """conj(a) (x) b for unit quaternions (w, x, y, z)."""
-    w1, x1, y1, z1 = a[0], -a[1], -a[2], -a[3]
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-def rotation_vector(dq: np.ndarray) -> np.ndarray:
-    """The rotation vector (rad) of unit quaternion ``dq``."""
-    if dq[0] < 0:
-        dq = -dq
-    s = float(np.linalg.norm(dq[1:]))
-    if s < 1e-12:
-        return 2.0 * dq[1:]
-    return 2.0 * np.arctan2(s, dq[0]) * dq[1:] / s
-
-
 def truth_from_log(pos: np.ndarray, vel: np.ndarray, euler: np.ndarray,
                    dt_s: float) -> Truth:
     """Truth per period from samples at t0, t1, ... (pos, vel NED; euler ZYX rad): row k
@@ -67,8 +48,7 @@ def truth_from_log(pos: np.ndarray, vel: np.ndarray, euler: np.ndarray,
     for k in range(1, len(q)):                 # one hemisphere, for the deltas
         if q[k] @ q[k - 1] < 0:
             q[k] = -q[k]
-    omega = np.array([rotation_vector(quat_conj_mul(q[k], q[k + 1])) / dt_s
-                      for k in range(len(q) - 1)])
+    omega = np.array([rotation_between(q[k], q[k + 1]) for k in range(len(q) - 1)]) / dt_s
     accel = np.diff(vel, axis=0) / dt_s
     return Truth(pos[1:], vel[1:], q[:-1], q[1:], omega, accel, dt_s)
 

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from autopilot.flight.filter_health import filter_health
+from autopilot.flight.filter_health import WITH_GPS, filter_health
 from autopilot.mavlink.battery import BATTERY_CELLS, Battery
 from autopilot.mavlink.extra_messages import ProtocolVersionMessage
 from autopilot.mavlink.mission_bridge import MissionBridge
@@ -59,11 +59,6 @@ Message = mavlink2.MAVLink_message
 UINT16_MAX = 65535
 INT16_MAX = 32767
 
-EKF_HEALTHY_FLAGS = (mavlink2.EKF_ATTITUDE | mavlink2.EKF_VELOCITY_HORIZ
-                     | mavlink2.EKF_VELOCITY_VERT | mavlink2.EKF_POS_HORIZ_REL
-                     | mavlink2.EKF_POS_HORIZ_ABS | mavlink2.EKF_POS_VERT_ABS
-                     | mavlink2.EKF_PRED_POS_HORIZ_REL | mavlink2.EKF_PRED_POS_HORIZ_ABS)
-"""EKF_STATUS_REPORT.flags of a healthy EKF with GPS (831, ArduPilot autotest's wait)."""
 EKF_VARIANCES = (0.03, 0.02, 0.04, 0.02)
 """Velocity, horizontal and vertical position and compass "variances" (ArduPilot sends
 innovation test ratios: below 0.5 is good, FS_EKF_THRESH 0.8 the failsafe)."""
@@ -316,7 +311,7 @@ class Telemetry:
             return self.mav.ekf_status_report_encode(h.flags, h.velocity, h.pos_horiz,
                                                      h.pos_vert, h.compass, 0.0, 0.0)
         vel, pos_h, pos_v, compass = EKF_VARIANCES
-        return self.mav.ekf_status_report_encode(EKF_HEALTHY_FLAGS, vel, pos_h, pos_v, compass,
+        return self.mav.ekf_status_report_encode(WITH_GPS, vel, pos_h, pos_v, compass,
                                                  0.0, 0.0)
 
     def raw_imu(self) -> Message | None:
