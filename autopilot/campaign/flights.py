@@ -26,7 +26,7 @@ from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.model import Mission
 from sim.layout import PLANT_NAMES
 from sim.params import SimParams
-from sim.sensor_params import SensorParams
+from sim.sensor_params import sensing_params
 
 METRICS = ("completed", "stop_reason", "duration_s", "rms_error_m", "max_error_m", "itae",
            "saturated_s", "items_reached", "estimate_rms_error_m", "wall_s")
@@ -52,7 +52,7 @@ def fly_one(spec: FlightSpec, mission: Mission, gains: dict[str, Gains],
     flight = flight_in_conditions(spec.plant, spec.controller, gains, params, spec.seed,
                                   spec.wind_m_s, spec.wind_dir_deg, spec.mass_scale,
                                   spec.inertia_scale,
-                                  SensorParams() if spec.sensors == "realistic" else None)
+                                  sensing_params(spec.sensors))
     rec = fly_mission(mission, flight, max_time_s=max_time_s)
     m = flight_metrics(rec, flight.params.limits, flight.params.control_dt_s)
     wall = time.perf_counter() - t0
@@ -68,15 +68,17 @@ def fly_batch(task: BatchTask) -> list[dict]:
             for f in task.flights]
 
 
-def compile_kernels(sensings: tuple[str, ...] = ("ideal",)) -> None:
-    """Fly a fraction of a second on every plant and controller, in a gusty wind, with
-    each of ``sensings``, so every kernel a campaign flight runs is compiled (or loaded
-    from numba's cache)."""
+def compile_kernels(plants: tuple[str, ...] = tuple(PLANT_NAMES),
+                    controllers: tuple[str, ...] = registry.names(),
+                    sensings: tuple[str, ...] = ("ideal",)) -> None:
+    """Fly a fraction of a second on each of ``plants``, ``controllers`` and ``sensings``
+    (a campaign's axes; default every plant and controller, ideal), in a gusty wind, so
+    every kernel a campaign flight runs is compiled (or loaded from numba's cache)."""
     mission = Mission("warm-up", (Takeoff(1.0),))
     params = with_conditions(SimParams(), 1.0, 0.0)
-    for plant in PLANT_NAMES:
-        for controller in registry.names():
-            for sensors in (SensorParams() if s == "realistic" else None for s in sensings):
+    for plant in plants:
+        for controller in controllers:
+            for sensors in map(sensing_params, sensings):
                 flight = Flight(plant=plant, controller=controller, params=params,
                                 rng=np.random.default_rng(0), sensors=sensors)
                 fly_mission(mission, flight, max_time_s=0.05)

@@ -98,7 +98,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, client: Client | No
     done = sum(len(r) for r in rows.values())
     pending = [t for t in tasks if t.index not in rows]
     compile_s: dict[str, float] = {}
-    warm = functools.partial(compile_kernels, campaign.sensors)
+    warm = functools.partial(compile_kernels, campaign.plants, campaign.controllers,
+                             campaign.sensors)
     if pending and client is None:
         compile_s = {"local": timed(warm)}
     elif pending:
