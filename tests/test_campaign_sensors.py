@@ -15,6 +15,7 @@ from autopilot.campaign.spec import CampaignFileError, load_campaign
 from autopilot.cli.fly import main as fly_main
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+pytestmark = pytest.mark.timeout(600)  # a cold kernel cache compiles the sensed loop
 CAMPAIGN = {"version": 1, "name": "s", "missions": [str(MISSIONS / "square.yaml")],
             "controllers": ["ibsm"], "plants": ["full"], "sensors": ["ideal", "realistic"],
             "wind_m_s": [3], "seeds": [4]}

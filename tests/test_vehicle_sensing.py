@@ -19,6 +19,7 @@ from autopilot.vehicle.vehicle import Vehicle
 from sim.sensor_params import SensorParams
 
 HOME = Home()
+pytestmark = pytest.mark.timeout(600)  # a cold kernel cache compiles the sensed loop
 
 
 def hovering(alt_m: float = 10.0, seed: int = 1) -> Vehicle:
