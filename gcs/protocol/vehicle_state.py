@@ -7,15 +7,27 @@ are kept separately as ``vehicle_time_s``. No I/O.
 
 Link quality: message rate and packet loss (from gaps in the MAVLink sequence numbers
 of each (sysid, compid) source) over a sliding window of ``window_s`` seconds.
+
+GPS fix and EKF health (``gcs.protocol.nav_health``): the latest GPS_RAW_INT and
+EKF_STATUS_REPORT, marked stale when none came for ``nav_health.STALE_S`` of vehicle time
+(or the heartbeat is lost).
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from gcs.protocol.nav_health import (
+    STALE_S,
+    EkfStatus,
+    GpsStatus,
+    decode_ekf_status_report,
+    decode_gps_raw_int,
+)
 
 Message = mavlink2.MAVLink_message
 
@@ -80,6 +92,8 @@ class Snapshot:
     mission_state: int | None = None
     reached: frozenset[int] = frozenset()
     home: tuple[float, float, float] | None = None
+    gps: GpsStatus | None = None
+    ekf: EkfStatus | None = None
     streaming: bool = False
     tlog_path: str | None = None
 
@@ -154,6 +168,11 @@ class VehicleState:
         self.mission_state: int | None = None
         self.reached: set[int] = set()
         self.home: tuple[float, float, float] | None = None
+        self.gps: GpsStatus | None = None
+        self.ekf: EkfStatus | None = None
+        # (vehicle time s or None, our clock s) when the latest GPS / EKF report came
+        self._gps_at: tuple[float | None, float] = (None, 0.0)
+        self._ekf_at: tuple[float | None, float] = (None, 0.0)
         self.ever_connected = False
         self._quality = _Quality()
 
@@ -242,6 +261,14 @@ class VehicleState:
     def _on_home_position(self, msg: Message, now_s: float) -> None:
         self.home = (msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0)
 
+    def _on_gps_raw_int(self, msg: Message, now_s: float) -> None:
+        self.gps = decode_gps_raw_int(msg)
+        self._gps_at = (self.vehicle_time_s, now_s)
+
+    def _on_ekf_status_report(self, msg: Message, now_s: float) -> None:
+        self.ekf = decode_ekf_status_report(msg)
+        self._ekf_at = (self.vehicle_time_s, now_s)
+
     def _on_param_value(self, msg: Message, now_s: float) -> None:
         if msg.param_id == "CTRL_TYPE":
             self.ctrl_type = int(round(msg.param_value))
@@ -265,6 +292,28 @@ class VehicleState:
         loss = 100.0 * lost / (got + lost) if got + lost else 0.0
         return rate, loss
 
+    def _stale(self, at: tuple[float | None, float], now_s: float) -> bool:
+        """A report received at ``at`` is stale: the heartbeat is lost, or the vehicle's
+        clock has run ``STALE_S`` past it (or back before it: the vehicle restarted);
+        our clock stands in while no vehicle time is known."""
+        if not self.connected(now_s):
+            return True
+        vehicle_at, rx_s = at
+        if vehicle_at is not None and self.vehicle_time_s is not None:
+            age = self.vehicle_time_s - vehicle_at
+            return age < 0.0 or age > STALE_S
+        return now_s - rx_s > STALE_S
+
+    def nav_health(self, now_s: float) -> tuple[GpsStatus | None, EkfStatus | None]:
+        """The latest GPS and EKF reports (None before the first), marked stale at
+        ``now_s`` as ``_stale`` says."""
+        gps, ekf = self.gps, self.ekf
+        if gps is not None and self._stale(self._gps_at, now_s):
+            gps = replace(gps, stale=True)
+        if ekf is not None and self._stale(self._ekf_at, now_s):
+            ekf = replace(ekf, stale=True)
+        return gps, ekf
+
     def estimated_vehicle_time(self, now_s: float, speedup: float) -> float | None:
         """Vehicle time (s) now, extrapolated from the last stamp at ``speedup``."""
         if self.vehicle_time_s is None or self.vehicle_time_rx_s is None:
@@ -279,6 +328,7 @@ class VehicleState:
         error = None
         if self.pos_ned is not None and self.target_ned is not None:
             error = math.dist(self.pos_ned, self.target_ned)
+        gps, ekf = self.nav_health(now_s)
         return Snapshot(
             now_s=now_s, connected=self.connected(now_s), ever_connected=self.ever_connected,
             heartbeat_age_s=age, sysid=self.sysid, compid=self.compid, msg_rate_hz=rate,
@@ -292,6 +342,7 @@ class VehicleState:
             attitude_deg=self.attitude_deg, target_ned=self.target_ned,
             tracking_error_m=error, servo_us=self.servo_us, mission_seq=self.mission_seq,
             mission_total=self.mission_total, mission_state=self.mission_state,
-            reached=frozenset(self.reached), home=self.home, streaming=streaming,
+            reached=frozenset(self.reached), home=self.home, gps=gps, ekf=ekf,
+            streaming=streaming,
             tlog_path=tlog_path,
         )

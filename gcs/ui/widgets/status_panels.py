@@ -8,8 +8,32 @@ from pathlib import Path
 from rich.text import Text
 from textual.widgets import Static
 
+from gcs.protocol.nav_health import LEVEL_BAD, LEVEL_NONE, LEVEL_OK, LEVEL_WARNING, EkfStatus
 from gcs.protocol.vehicle_state import Snapshot
 from gcs.ui.widgets.base import Replaceable, Throttle, fmt
+
+LEVEL_STYLES = {LEVEL_OK: "green", LEVEL_WARNING: "bold yellow", LEVEL_BAD: "bold red",
+                LEVEL_NONE: "dim"}
+"""Rich style of a GPS / EKF line by its level (gcs.protocol.nav_health)."""
+NO_REPORT = "\u2014"
+"""What the GPS and EKF lines show before the vehicle has sent any report (an em dash)."""
+VALUE_WIDTH = 27
+"""Columns for a value in the left column's panels (42 wide, less border, padding and
+label), used until the panel knows its size."""
+
+
+def wrap_parts(head: str, parts: list[str], width: int) -> list[str]:
+    """``head`` then ``parts`` joined by ', ', broken into lines of at most ``width``
+    columns between parts (a part longer than a line gets a line of its own)."""
+    lines = [head]
+    for i, part in enumerate(parts):
+        sep = " " if i == 0 and head.endswith(":") else ", "
+        if len(lines[-1]) + len(sep) + len(part) <= width:
+            lines[-1] += sep + part
+        else:
+            lines[-1] += "," if i > 0 else ""
+            lines.append(part)
+    return lines
 
 
 class _Lines:
@@ -106,7 +130,9 @@ class LinkPanel(SnapshotPanel):
 
 
 class VehiclePanel(SnapshotPanel):
-    """Mode, armed, landed state, controller, battery, guided streaming."""
+    """Mode, armed, landed state, controller, battery, GPS fix, EKF health, guided
+    streaming. The classes ``gps-warning``/``gps-bad`` and ``ekf-warning``/``ekf-bad``
+    mark a GPS or EKF line that is not ok."""
 
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002
         super().__init__(id=id)
@@ -125,9 +151,35 @@ class VehiclePanel(SnapshotPanel):
         if snap.battery_pct is not None:
             battery += f"  {snap.battery_pct} %"
         t.add_row("battery", battery)
+        self._nav_rows(t, snap)
         if snap.streaming:
             t.add_row("guided", Text("GCS streaming curve", style="bold yellow"))
         return t.text
+
+
+    def _nav_rows(self, t: _Lines, snap: Snapshot) -> None:
+        """The GPS and EKF rows, and the panel's classes for them."""
+        gps, ekf = snap.gps, snap.ekf
+        gps_level = gps.level if gps is not None else LEVEL_NONE
+        ekf_level = ekf.level if ekf is not None else LEVEL_NONE
+        for name, level in (("gps", gps_level), ("ekf", ekf_level)):
+            self.set_class(level == LEVEL_WARNING, f"{name}-warning")
+            self.set_class(level == LEVEL_BAD, f"{name}-bad")
+        t.add_row("GPS", Text(gps.summary if gps is not None else NO_REPORT,
+                              style=LEVEL_STYLES[gps_level]))
+        for i, line in enumerate(self._ekf_lines(ekf)):
+            t.add_row("EKF" if i == 0 else "", Text(line, style=LEVEL_STYLES[ekf_level]))
+
+    def _ekf_lines(self, ekf: EkfStatus | None) -> list[str]:
+        """The EKF summary, over as many lines as the panel's width needs."""
+        if ekf is None:
+            return [NO_REPORT]
+        problems = ekf.problems()
+        if ekf.level in (LEVEL_NONE, LEVEL_OK) or not problems:
+            return [ekf.summary]
+        width = self.content_size.width - _Lines().width
+        return wrap_parts(f"{ekf.level}:", [text for _, text in problems],
+                          width if width > 0 else VALUE_WIDTH)
 
 
 class TelemetryPanel(SnapshotPanel):
