@@ -38,7 +38,8 @@ from numba import njit
 FASTMATH_FLAGS = frozenset({"nsz", "arcp"})
 _ROOT = Path(__file__).resolve().parent.parent
 KERNEL_SOURCES = ("sim", "autopilot/control", "autopilot/estimation",
-                  "autopilot/flight/closed_loop.py", "autopilot/flight/sensed_loop.py")
+                  "autopilot/flight/closed_loop.py", "autopilot/flight/sensed_loop.py",
+                  "autopilot/flight/sensed_swarm.py")
 
 
 def kernel_source_hash() -> str:

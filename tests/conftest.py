@@ -1,9 +1,11 @@
 """Suite-wide setup: compile the closed-loop kernels in the background; and the fixtures
 several test modules use.
 
-On an empty numba cache the twelve closed-loop entries take 10-20 s each to compile,
-about three minutes of a fresh test run, one after the other in whichever test needs
-each first.  A background ``python -m autopilot.flight.warmup --reverse`` compiles them
+On an empty numba cache the closed-loop entries take 10-60 s each to compile, minutes
+of a fresh test run, one after the other in whichever test needs each first.  A
+background ``python -m autopilot.flight.warmup --reverse`` compiles those that many
+tests fly (the ideal and sensed closed loops, the ideal swarm; not the sensed swarm,
+which one test module flies on one combination)
 from the last combination while the tests work from the first, so most are loaded
 from the cache when a test reaches them; on a warm cache it finishes in a second or
 two.  It is stopped when the session ends.  ``TRICOPTER_NO_WARMUP=1`` turns it off; the
@@ -28,7 +30,8 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     if os.environ.get("TRICOPTER_NO_WARMUP") == "1":
         return
     _WARMUP.append(subprocess.Popen(
-        [sys.executable, "-m", "autopilot.flight.warmup", "--reverse"],
+        [sys.executable, "-m", "autopilot.flight.warmup", "--reverse", "--kind", "run",
+         "--kind", "batch", "--kind", "sensed"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
     # The vehicles the tests start would otherwise each start a background warm-up of
     # their own after compiling their first kernel: the same work, twice at once.

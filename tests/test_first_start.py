@@ -179,7 +179,23 @@ def test_readiness_loads_the_vehicles_entry_and_reports_it_per_kernel():
     r.stop()
 
 
+def test_readiness_of_a_realistic_vehicle_is_its_sensed_closed_loop():
+    r = KernelReadiness("full", "pid", background="none", kind="sensed")
+    r.start()
+    assert r.wait(600.0) and r.ready and not r.error
+    assert r.join(600.0)
+    lines = r.take_lines()
+    assert re.match(r"kernel sensed full  pid +[0-9.]+ s (compiled|loaded)", lines[0])
+    assert lines[1].startswith("kernel helpers (full plant)")
+    assert warmup.entry_loaded("full", "pid", "sensed") or r.compiled
+    with pytest.raises(ValueError):
+        KernelReadiness("full", "pid", kind="sensed_batch")
+
+
 def test_background_warmup_command_and_entry_names():
+    sensed = background_argv("full", "se3", "plant", "sensed")
+    assert sensed[sensed.index("--skip") + 1] == "full:se3:sensed"
+    assert sensed[sensed.index("--kind") + 1] == "sensed"
     argv = background_argv("full", "se3", "plant")
     assert argv[1:3] == ["-m", "autopilot.flight.warmup"]
     assert argv[argv.index("--skip") + 1] == "full:se3:run"

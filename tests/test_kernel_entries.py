@@ -167,13 +167,15 @@ def test_cached_kernels_give_the_bits_they_gave_compiled_in_any_process(tmp_path
 
 
 def test_warmup_covers_every_entry_and_leaves_it_compiled():
-    """``autopilot.flight.warmup`` names all twelve entries, and after ``compile_entry``
-    the entry a flight uses has a compiled signature (numba's dispatcher)."""
+    """``autopilot.flight.warmup`` names all 24 entries (four kinds per plant and
+    controller), and after ``compile_entry`` the entry a flight uses has a compiled
+    signature (numba's dispatcher)."""
     from autopilot.control import registry
     from autopilot.flight import closed_loop, warmup
 
     order = list(warmup.entries())
-    assert len(order) == len(set(order)) == 2 * len(registry.names()) * 2
+    assert len(order) == len(set(order)) == 2 * len(registry.names()) * 4
+    assert {kind for _, _, kind in order} == {"run", "batch", "sensed", "sensed_batch"}
     assert warmup.compile_entry("paper", "ibsm", "batch") > 0.0
     ctrl = registry.spec("ibsm").ctrl_type
     assert closed_loop.kernel_entries(PLANT_PAPER, ctrl)[1].signatures

@@ -45,9 +45,14 @@ def add_sensors_option(parser: argparse.ArgumentParser, default: str) -> None:
                              f"(YAML, those keys); default {default}")
 
 
+def sensing_name(args: argparse.Namespace) -> str:
+    """What --sensors names: "ideal", "realistic" or the sensors file as given."""
+    return getattr(args, "sensors", "ideal") or "ideal"
+
+
 def sensors_from_args(args: argparse.Namespace) -> SensorParams | None:
     """None for --sensors ideal, else the sensors (OptionError for a bad file)."""
-    choice = getattr(args, "sensors", "ideal") or "ideal"
+    choice = sensing_name(args)
     if choice in SENSINGS:
         return sensing_params(choice)
     try:

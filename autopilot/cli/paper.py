@@ -3,7 +3,7 @@
     autopilot paper [--out DIR]
                     [--tune [--seeds LIST] [--patience N] [--swarm N] [--iterations N]]
                     [--controllers LIST] [--plants LIST] [--gains FILE]
-                    [--missions DIR] [--robustness CAMPAIGN_DIR] [--quiet]
+                    [--missions DIR] [--robustness CAMPAIGN_DIR] [--sensors S] [--quiet]
 
 Writes into DIR (default ``paper_study``):
 
@@ -25,7 +25,9 @@ Writes into DIR (default ``paper_study``):
 ``--patience N``, default seeds 0-4 and patience 100, the shipped gains' settings) and
 uses the best seed's gains, written to ``DIR/gains/``; it takes about an hour here.
 Without it, the shipped gains (or ``--gains FILE``'s sections) are used and the study
-takes about a minute.  Bad options exit 2 with a one-line message; nothing is written.
+takes about a minute.  ``--sensors realistic|FILE`` flies every part (tuning included) on
+estimates instead of the true state (default ideal, the paper's assumption).  Bad
+options exit 2 with a one-line message; nothing is written.
 """
 
 from __future__ import annotations
@@ -42,7 +44,12 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from autopilot.cli.options import OptionError
+from autopilot.cli.options import (
+    OptionError,
+    add_sensors_option,
+    sensing_name,
+    sensors_from_args,
+)
 from autopilot.cli.paper_report import GainsSource, StudyResult, write_outputs
 from autopilot.control import registry
 from autopilot.control.gains import Gains, GainsFileError, default_gains, load_gains_file
@@ -88,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder of the paper's mission files (default ./missions)")
     p.add_argument("--robustness", metavar="CAMPAIGN_DIR",
                    help="include this campaign output's summary (its flights.parquet)")
+    add_sensors_option(p, "ideal")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -105,6 +113,8 @@ class PaperOptions:
     pso: Any   # tuning.pso.PsoSettings for --tune, else None
     robustness: Path | None
     quiet: bool
+    sensors: Any = None   # sim.sensor_params.SensorParams, or None: ideal sensing
+    sensing: str = "ideal"
 
 
 def _names(text: str, known: tuple[str, ...], option: str) -> tuple[str, ...]:
@@ -181,7 +191,7 @@ def options_from_args(args: argparse.Namespace) -> PaperOptions:
     if not out.parent.is_dir():
         raise OptionError(f"--out {out}: folder {out.parent} does not exist")
     return PaperOptions(out, controllers, plants, missions, gains, seeds, pso,
-                        robustness, args.quiet)
+                        robustness, args.quiet, sensors_from_args(args), sensing_name(args))
 
 
 Tick = Callable[..., None]   # tick(what, advance=1): one step of the study done
@@ -200,7 +210,7 @@ def retune(opts: PaperOptions, tick: Tick) -> tuple[dict[str, GainsSource], dict
     folder.mkdir(parents=True, exist_ok=True)
     sources, spreads = {}, {}
     for c in opts.controllers:
-        settings = TuneSettings(c, pso=opts.pso)
+        settings = TuneSettings(c, pso=opts.pso, sensors=opts.sensors, sensing=opts.sensing)
 
         def progress(stage: str, p: Any, _rate: float, c: str = c) -> None:
             tick(f"tune {c} {stage}: iteration {p.iteration}, ITAE {p.best_cost:.5g}",
@@ -226,16 +236,18 @@ def step_part(opts: PaperOptions, gains: dict[str, Gains], tick: Tick) -> dict[s
     for plant in opts.plants:
         reports = {}
         for c in opts.controllers:
-            reports[c] = run_controller(c, gains[c], "", plant, SimParams())
+            reports[c] = run_controller(c, gains[c], "", plant, SimParams(), opts.sensors,
+                                        opts.sensing)
             tick(f"step tests {c} {plant}")
-        plot(reports, opts.out / f"fig5_steps_{plant}.png", plant)
+        plot(reports, opts.out / f"fig5_steps_{plant}.png", plant, opts.sensing)
         out[plant] = reports
     return out
 
 
 def track_part(opts: PaperOptions, gains: dict[str, Gains], tick: Tick) -> list[dict[str, Any]]:
     """Figs. 6-8 and the tracking metrics: every mission x plant x controller, flown as
-    ``autopilot fly MISSION --controller C --plant P`` flies it (no wind, seed 0)."""
+    ``autopilot fly MISSION --controller C --plant P [--sensors S]`` flies it (no wind,
+    seed 0)."""
     from autopilot.cli.fly import result_dict
     from autopilot.flight.closed_loop import LOG_POS
     from autopilot.flight.flight import Flight
@@ -251,7 +263,8 @@ def track_part(opts: PaperOptions, gains: dict[str, Gains], tick: Tick) -> list[
             tracks, ref = {}, None
             for c in opts.controllers:
                 flight = Flight(plant=plant, controller=c, params=SimParams(),
-                                gains=dict(gains), rng=np.random.default_rng(0))
+                                gains=dict(gains), rng=np.random.default_rng(0),
+                                sensors=opts.sensors)
                 t0 = time.perf_counter()
                 rec = fly_mission(mission, flight)
                 row = result_dict(rec, mission.name, c, plant, time.perf_counter() - t0,
@@ -314,7 +327,7 @@ def run_study(opts: PaperOptions, argv: list[str]) -> StudyResult:
         wall["robustness summary"] = time.perf_counter() - t0
     return StudyResult(opts.controllers, opts.plants, sources, spreads, steps, tracks,
                        robustness, str(opts.robustness) if opts.robustness else None,
-                       wall, ["autopilot", "paper", *argv])
+                       wall, ["autopilot", "paper", *argv], opts.sensing)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -57,6 +57,7 @@ class StudyResult:
     robustness_dir: str | None
     wall_s: dict[str, float]                     # part -> seconds
     command: list[str]
+    sensing: str = "ideal"                       # what the controllers flew on
 
 
 def step_rows(result: StudyResult) -> list[dict[str, Any]]:
@@ -198,7 +199,9 @@ def report_markdown(result: StudyResult, total_wall_s: float) -> str:
         f"Python {v['python']}, numpy {v['numpy']}, numba {v['numba']}, pymavlink "
         f"{v['pymavlink']}; {platform.machine()} with {os.cpu_count()} cores  ",
         f"Controllers: {', '.join(f'{c} ({labels[c]})' for c in result.controllers)}; "
-        f"plants: {', '.join(result.plants)}.", "",
+        f"plants: {', '.join(result.plants)}; sensing: {result.sensing} "
+        + ("(the true state, the paper's assumption)." if result.sensing == "ideal" else
+           "(the controllers fly on the EKF's estimate of modelled sensors)."), "",
         "## Gains", "", gains_markdown(result),
         "Flights: no wind, random seed 0 (the same flights as `autopilot fly MISSION "
         "--controller C --plant P`); step tests as `autopilot step-response`.", "",
@@ -239,7 +242,7 @@ def report_markdown(result: StudyResult, total_wall_s: float) -> str:
 def results_json(result: StudyResult, total_wall_s: float) -> str:
     """Every number of the study at full precision."""
     doc = {
-        "command": result.command, "versions": versions(),
+        "command": result.command, "versions": versions(), "sensors": result.sensing,
         "gains": {c: {"file": str(s.path), "sha256": s.sha256, "seed": s.gains.tuning.get("seed"),
                       "seed_study": result.seed_spreads.get(c)
                       or s.gains.tuning.get("seed_study")}

@@ -22,6 +22,7 @@ from autopilot.cli.run_options import (
 )
 from autopilot.cli.run_vehicle import VehicleApp, build_vehicle
 from autopilot.control.gains import Gains
+from autopilot.flight.flight import Flight
 from autopilot.flight.kernel_readiness import KernelReadiness
 from autopilot.link.transport import UdpLinks
 from autopilot.mavlink.param_file import ParamFileError, ParamSections
@@ -65,6 +66,11 @@ class App:
         self.links.close()
 
 
+def entry_kind(flight: Flight) -> str:
+    """The closed-loop entry the vehicle flies: ``sensed`` with realistic sensing."""
+    return "run" if flight.sensing is None else "sensed"
+
+
 def build_app(args: argparse.Namespace, argv: list[str]) -> App:
     """Everything the process runs, built from parsed options (no loop started).
 
@@ -83,13 +89,14 @@ def build_app(args: argparse.Namespace, argv: list[str]) -> App:
         endpoints = endpoints_from_args(args.out, args.listen)
         flight = flight_from_args(args)
         readiness = KernelReadiness(flight.plant, flight.controller, args.background_warmup,
-                                    args.kernel_compile)
+                                    args.kernel_compile, entry_kind(flight))
         one = build_vehicle(args, argv, flight=flight, sysid=args.sysid, home=home,
                             endpoints=endpoints, key=key, readiness=readiness)
         outs, ins = one.where()
         banner = (f"autopilot: sysid {one.sysid} tricopter ({flight.controller}, "
-                  f"{flight.plant} plant) home {home.lat_deg:.6f},{home.lon_deg:.6f},"
-                  f"{home.alt_m:g}; sending to {outs}; listening on "
+                  f"{flight.plant} plant, {flight.sensing_name} sensing) home "
+                  f"{home.lat_deg:.6f},{home.lon_deg:.6f},{home.alt_m:g}; sending to {outs}; "
+                  f"listening on "
                   f"{ins}; speedup {args.speedup:g}x"
                   f"{'; signing on' if key else ''}")
         return App(one.links, one.vehicle, one.protocol, one.loop, banner, readiness,
@@ -118,7 +125,8 @@ def build_app(args: argparse.Namespace, argv: list[str]) -> App:
             shipped = shipped if shipped is not None else dict(flight.gains)
             if readiness is None:
                 readiness = KernelReadiness(flight.plant, flight.controller,
-                                            args.background_warmup, args.kernel_compile)
+                                            args.background_warmup, args.kernel_compile,
+                                            entry_kind(flight))
             try:
                 vehicles.append(build_vehicle(args, argv, flight=flight, sysid=sysid,
                                               home=mine, endpoints=endpoints, key=key,

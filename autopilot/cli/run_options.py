@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from autopilot.cli.options import OptionError, add_sim_options
+from autopilot.cli.options import OptionError, add_sensors_option, add_sim_options
 from autopilot.link.signing_key import SigningKeyError, load_signing_key
 from autopilot.mavlink.params_table import gain_names
 from autopilot.mission.model import Home
@@ -73,6 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where the vehicle's closed loop compiles on an empty cache while "
                         "it boots: a child process that fills the disk cache, then loaded "
                         "here (default: heartbeats keep their pace), or a thread here")
+    add_sensors_option(p, "realistic")
     return p
 
 

@@ -22,7 +22,13 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from autopilot.cli.options import OptionError, sim_params_from_args
+from autopilot.cli.options import (
+    OptionError,
+    add_sensors_option,
+    sensing_name,
+    sensors_from_args,
+    sim_params_from_args,
+)
 from autopilot.control import registry
 from autopilot.control.gains import Gains, GainsFileError, default_gains, load_gains_file
 from autopilot.control.layout import CHANNELS
@@ -35,6 +41,7 @@ from autopilot.tuning.step_tests import (
     make_experiment,
 )
 from sim.params import SimParams
+from sim.sensor_params import SensorParams
 
 ALL = "all"
 ALL_ALIASES = (ALL, "both")  # "both" from when there were two controllers
@@ -79,11 +86,14 @@ class ControllerReport:
 
 
 def run_controller(controller: str, gains: Gains, source: str, plant: str,
-                   params: SimParams) -> ControllerReport:
-    """Fly both stages for one controller (ITAE from ``itae_run``, log from the loop)."""
+                   params: SimParams, sensors: SensorParams | None = None,
+                   sensing: str = "ideal", seed: int = 0) -> ControllerReport:
+    """Fly both stages for one controller (ITAE from ``itae_run``, log from the loop);
+    on estimates with ``sensors`` (their noise drawn from ``seed``)."""
     runs = {}
     for stage in STAGES:
-        exp = make_experiment(stage, controller, plant, params)
+        exp = make_experiment(stage, controller, plant, params, sensors=sensors,
+                              sensing=sensing, sensor_seed=seed)
         cost, per = experiment_per_channel(exp, gains)
         t, log = fly_step(exp, gains)
         runs[stage] = StageRun(exp, t, log, cost, per)
@@ -98,6 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plant", default="paper", help="paper or full (default paper)")
     p.add_argument("--gains", metavar="FILE", help="gains YAML (default: shipped gains)")
     p.add_argument("--sim-params", metavar="FILE", help="vehicle YAML")
+    add_sensors_option(p, "ideal")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default 0)")
     p.add_argument("--plot", metavar="FILE.png", help="write the step responses to a PNG")
     p.add_argument("--json", action="store_true", help="print the ITAE figures as JSON")
     return p
@@ -130,15 +142,17 @@ def table_text(reports: dict[str, ControllerReport]) -> str:
     return "\n".join(lines)
 
 
-def summary(reports: dict[str, ControllerReport], plant: str) -> dict[str, Any]:
+def summary(reports: dict[str, ControllerReport], plant: str,
+            sensing: str = "ideal") -> dict[str, Any]:
     """The --json document."""
-    return {"plant": plant, "controllers": {
+    return {"plant": plant, "sensors": sensing, "controllers": {
         n: {"itae": r.itae(), "total": r.total(), "gains": r.source,
             "stage_costs": {s: run.cost for s, run in r.runs.items()}}
         for n, r in reports.items()}}
 
 
-def plot(reports: dict[str, ControllerReport], path: Path, plant: str) -> None:
+def plot(reports: dict[str, ControllerReport], path: Path, plant: str,
+         sensing: str = "ideal") -> None:
     """3x3 figure: x, y, z; roll, pitch, yaw (response and reference); ITAE bars."""
     import matplotlib
 
@@ -179,7 +193,7 @@ def plot(reports: dict[str, ControllerReport], path: Path, plant: str) -> None:
     ax.set_ylabel("ITAE (unit s^2)")
     ax.set_title("ITAE per channel (eq. 40), cf. the paper's Fig. 5", fontsize=10)
     ax.legend(fontsize=8)
-    fig.suptitle(f"Step responses on the {plant} plant")
+    fig.suptitle(f"Step responses on the {plant} plant ({sensing} sensing)")
     fig.tight_layout()
     save_figure(fig, path, dpi=100)
     plt.close(fig)
@@ -230,18 +244,21 @@ def main(argv: list[str] | None = None) -> int:
             raise OptionError(f"unknown plant '{args.plant}' (choose paper or full)")
         gains = _gains_for(args, controllers)
         params = sim_params_from_args(args)
+        sensors, sensing = sensors_from_args(args), sensing_name(args)
         if args.plot and not Path(args.plot).parent.is_dir():
             raise OptionError(f"--plot {args.plot}: directory does not exist")
     except OptionError as exc:
         print(f"autopilot step-response: error: {exc}", file=sys.stderr)
         return 2
-    reports = {c: run_controller(c, g, src, args.plant, params) for c, (g, src) in gains.items()}
+    reports = {c: run_controller(c, g, src, args.plant, params, sensors, sensing, args.seed)
+               for c, (g, src) in gains.items()}
     if args.plot:
-        plot(reports, Path(args.plot), args.plant)
+        plot(reports, Path(args.plot), args.plant, sensing)
     if args.json:
-        print(json.dumps(summary(reports, args.plant), indent=2))
+        print(json.dumps(summary(reports, args.plant, sensing), indent=2))
     else:
-        print(f"ITAE of the step tests on the {args.plant} plant (eq. 40, 10 s)")
+        print(f"ITAE of the step tests on the {args.plant} plant (eq. 40, 10 s; "
+              f"{sensing} sensing)")
         print(table_text(reports))
         if args.plot:
             print(f"wrote {args.plot}")

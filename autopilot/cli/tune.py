@@ -31,7 +31,13 @@ import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
-from autopilot.cli.options import OptionError, sim_params_from_args
+from autopilot.cli.options import (
+    OptionError,
+    add_sensors_option,
+    sensing_name,
+    sensors_from_args,
+    sim_params_from_args,
+)
 from autopilot.control import registry
 from autopilot.control.gains import Gains, GainsFileError, gains_to_yaml, load_gains_file
 from autopilot.files import write_atomic
@@ -66,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--objective", default="robust",
                    help="robust (default): the step tests plus flights in wind in both "
                         "stages; paper: the step tests only, as the paper's eq. 40")
+    add_sensors_option(p, "ideal")
     p.add_argument("--swarm", type=int, default=30, help="swarm size (default 30)")
     p.add_argument("--iterations", type=int, default=1000,
                    help="maximum iterations per stage (default 1000)")
@@ -168,7 +175,8 @@ def settings_from_args(args: argparse.Namespace) -> TuneSettings:
                             workers=args.workers, bounds=bounds,
                             robust_plants=robust_plants, ceilings=not args.no_ceilings,
                             scheduler=args.scheduler, max_widenings=args.max_widenings,
-                            objective=args.objective)
+                            objective=args.objective, sensors=sensors_from_args(args),
+                            sensing=sensing_name(args))
     except ValueError as exc:
         raise OptionError(str(exc)) from None
 
@@ -203,6 +211,7 @@ def summary(result: TuneResult, out: Path) -> dict[str, Any]:
         "controller": result.gains.controller,
         "plant": result.gains.tuning.get("plant"),
         "robust_plants": result.gains.tuning.get("robust_plants"),
+        "sensors": result.gains.tuning.get("sensors"),
         "stages": stages,
         "cost_before": {k: v["cost_before"] for k, v in stages.items()},
         "cost_after": {k: v["cost_after"] for k, v in stages.items()},

@@ -47,9 +47,7 @@ LOG_ROLL_CMD = 17
 LOG_PITCH_CMD = 18
 LOG_GROUND = 19
 
-STOP_NONE = 0
-STOP_LANDED = 1
-STOP_REACHED = 2
+STOP_NONE, STOP_LANDED, STOP_REACHED = 0, 1, 2
 
 REASON_END = 0
 REASON_LANDED = 1
@@ -232,8 +230,8 @@ def _run_closed_loop_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarr
 
 
 @kernel(inline=True)
-def _step_errors(plant: int, x: np.ndarray, cstate: np.ndarray, ref: np.ndarray,
-                 meas: np.ndarray, err: np.ndarray) -> None:
+def channel_errors(plant: int, x: np.ndarray, cstate: np.ndarray, ref: np.ndarray,
+                   meas: np.ndarray, err: np.ndarray) -> None:
     """Absolute tracking errors of the six channels (m, m, m, rad, rad, rad)."""
     measure(plant, x, meas)
     err[0] = abs(ref[0] - x[0])
@@ -243,6 +241,22 @@ def _step_errors(plant: int, x: np.ndarray, cstate: np.ndarray, ref: np.ndarray,
     err[4] = abs(cstate[7] - meas[7])
     d = ref[R_YAW] - meas[8]
     err[5] = abs(wrap_pi(d))
+
+
+@kernel(inline=True)
+def itae_add(i: int, dt_ctrl: float, err: np.ndarray, prev: np.ndarray,
+             weights: np.ndarray, per_channel: np.ndarray, running: float) -> float:
+    """Add period ``i``'s trapezoid of t*|e| (eq. 40; ``prev`` the errors at its start,
+    ``err`` at its end, then ``prev`` = ``err``) to ``per_channel`` and return
+    ``running`` plus its weighted sum (added channel by channel, in order)."""
+    t_prev = i * dt_ctrl
+    t_now = (i + 1) * dt_ctrl
+    for k in range(6):
+        area = 0.5 * dt_ctrl * (t_prev * prev[k] + t_now * err[k])
+        per_channel[k] += area
+        running += weights[k] * area
+        prev[k] = err[k]
+    return running
 
 
 @kernel(inline=True)
@@ -279,14 +293,8 @@ def _itae_run_body(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray, g: np.
                                  wind[i * wind_step], dt_ctrl, n_sub, meas, i > 0, u, act)
         if (flags & 2) or diverged(x):
             return penalty, i + 1
-        _step_errors(plant, x, cstate, ref[i], meas, err)
-        t_prev = i * dt_ctrl
-        t_now = (i + 1) * dt_ctrl
-        for k in range(6):
-            area = 0.5 * dt_ctrl * (t_prev * prev[k] + t_now * err[k])
-            per_channel[k] += area
-            running += weights[k] * area
-            prev[k] = err[k]
+        channel_errors(plant, x, cstate, ref[i], meas, err)
+        running = itae_add(i, dt_ctrl, err, prev, weights, per_channel, running)
         if running > ceiling:
             return running, i + 1
     # The full run's cost is the same running sum, so pruning never changes a cost that

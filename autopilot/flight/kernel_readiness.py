@@ -5,7 +5,8 @@ real-time vehicle does not wait for it in silence: its loop starts at once (HEAR
 ``MAV_STATE_BOOT``, parameters and missions served, arming refused) and
 ``KernelReadiness`` compiles, or loads from the disk cache, in a worker thread:
 
-1. the ``run`` entry of the vehicle's plant and controller (``warmup.compile_entry``, the
+1. the ``run`` entry of the vehicle's plant and controller (``sensed`` with realistic
+   sensing: ``kind``) (``warmup.compile_entry``, the
    one implementation the ``python -m autopilot.flight.warmup`` command uses too).  If
    the disk cache has no index for it (``warmup.entry_cached``) and ``compile_in`` is
    ``"process"`` (the default), a ``python -m autopilot.flight.warmup --only`` child
@@ -56,7 +57,7 @@ class KernelReadiness:
     """Compiles (or loads) one vehicle's kernels in a worker thread (module doc)."""
 
     def __init__(self, plant: str, controller: str, background: str = "plant",
-                 compile_in: str = "process") -> None:
+                 compile_in: str = "process", kind: str = "run") -> None:
         if background not in BACKGROUND_CHOICES:
             raise ValueError(f"background must be one of {BACKGROUND_CHOICES}, "
                              f"got {background!r}")
@@ -64,7 +65,9 @@ class KernelReadiness:
             raise ValueError(f"compile_in must be one of {COMPILE_CHOICES}, "
                              f"got {compile_in!r}")
         self.plant, self.controller, self.background = plant, controller, background
-        self.compile_in = compile_in
+        if kind not in ("run", "sensed"):
+            raise ValueError(f"kind must be run or sensed, got {kind!r}")
+        self.compile_in, self.kind = compile_in, kind
         self.error = ""
         self.compiled = False
         self._ready_s: dict[str, float] = {}
@@ -179,14 +182,15 @@ class KernelReadiness:
 
         try:
             child = ""
+            kind = self.kind
             if self.compile_in == "process" and not warmup.entry_cached(self.plant,
-                                                                        controller, "run"):
+                                                                        controller, kind):
                 child = self._compile_in_child(controller)
             if self._stopping:
                 return False
-            seconds = warmup.compile_entry(self.plant, controller, "run")
-            loaded = warmup.entry_loaded(self.plant, controller, "run")
-            line = warmup.entry_line(self.plant, controller, "run", seconds)
+            seconds = warmup.compile_entry(self.plant, controller, kind)
+            loaded = warmup.entry_loaded(self.plant, controller, kind)
+            line = warmup.entry_line(self.plant, controller, kind, seconds)
             if child and loaded:
                 line = f"{child} in a child process, loaded here in {seconds:.1f} s"
         except Exception as exc:  # noqa: BLE001  (reported; the vehicle stays in BOOT)
@@ -206,7 +210,7 @@ class KernelReadiness:
         autopilot.flight.warmup --only`` child; its line ('' if it did not succeed: the
         worker compiles in this process then)."""
         argv = [sys.executable, "-m", "autopilot.flight.warmup", "--only",
-                f"{self.plant}:{controller}:run"]
+                f"{self.plant}:{controller}:{self.kind}"]
         with self._lock:
             if self._stopping:
                 return ""
@@ -218,7 +222,7 @@ class KernelReadiness:
                 return ""
             self._procs.append(proc)
         out, _ = proc.communicate()
-        lines = [ln.strip() for ln in out.splitlines() if ln.startswith("run ")]
+        lines = [ln.strip() for ln in out.splitlines() if ln.startswith(f"{self.kind} ")]
         return lines[0] if proc.returncode == 0 and lines else ""
 
     def _work(self) -> None:
@@ -242,7 +246,7 @@ class KernelReadiness:
         self._stage1.set()
         t1 = time.perf_counter()
         try:
-            prime_flight_helpers(self.plant, self.controller)
+            prime_flight_helpers(self.plant, self.controller, self.kind == "sensed")
         except Exception as exc:  # noqa: BLE001  (the first flight compiles them then)
             self._say(f"kernel helpers failed: {type(exc).__name__}: {exc}")
         else:
@@ -254,7 +258,7 @@ class KernelReadiness:
         """Start the background warm-up (stage 2) and forward its lines from a thread."""
         if self.background == "none" or os.environ.get(NO_WARMUP_ENV) == "1":
             return
-        argv = background_argv(self.plant, self.controller, self.background)
+        argv = background_argv(self.plant, self.controller, self.background, self.kind)
         with self._lock:
             if self._stopping:
                 return
@@ -276,23 +280,27 @@ class KernelReadiness:
         proc.wait()
 
 
-def background_argv(plant: str, controller: str, background: str) -> list[str]:
-    """The warm-up command of stage 2 (module doc) for the vehicle's plant/controller."""
+def background_argv(plant: str, controller: str, background: str,
+                    kind: str = "run") -> list[str]:
+    """The warm-up command of stage 2 (module doc) for the vehicle's plant/controller and
+    entry kind (``run``, or ``sensed`` with realistic sensing)."""
     argv = [sys.executable, "-m", "autopilot.flight.warmup", "--nice", "10",
-            "--skip", f"{plant}:{controller}:run"]
+            "--skip", f"{plant}:{controller}:{kind}"]
     if background == "plant":
-        argv += ["--plant", plant, "--kind", "run"]
+        argv += ["--plant", plant, "--kind", kind]
     return argv
 
 
-def prime_flight_helpers(plant: str, controller: str) -> None:
+def prime_flight_helpers(plant: str, controller: str, sensed: bool = False) -> None:
     """Call the kernels a flight calls from Python besides its closed loop (gusts, the
     mixer of the actuator outputs), with the vehicle's argument types."""
     from autopilot.control.layout import REF_SIZE
     from autopilot.flight.flight import Flight
     from sim.environment import wind_from_speed
+    from sim.sensor_params import SensorParams
 
-    flight = Flight(plant=plant, controller=controller, rng=np.random.default_rng(0))
+    flight = Flight(plant=plant, controller=controller, rng=np.random.default_rng(0),
+                    sensors=SensorParams() if sensed else None)
     flight.params = replace(flight.params, environment=wind_from_speed(1.0, 0.0))
     flight.advance(np.zeros((2, REF_SIZE)))
     flight.actuator_outputs()

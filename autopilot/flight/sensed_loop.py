@@ -48,6 +48,7 @@ COUNTERS_SIZE = 4
 PREV_SIZE = 10
 """``prev``: the true attitude quaternion (0:4) and velocity (4:7) at the end of the last
 period, and its true specific force in body axes (7:10, m/s/s)."""
+SCRATCH_SIZE = 10
 
 
 @kernel(inline=True)
@@ -75,6 +76,58 @@ def estimated_measurement(nav: np.ndarray, gyro: np.ndarray, ekf_x: np.ndarray,
 
 
 @kernel(inline=True)
+def sensed_period(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
+                  pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref_row: np.ndarray,
+                  wind_row: np.ndarray, dt_ctrl: float, n_sub: int, sp: np.ndarray,
+                  ep: np.ndarray, earth: np.ndarray, sstate: np.ndarray,
+                  normals_row: np.ndarray, samples: np.ndarray, ekf_x: np.ndarray,
+                  ekf_P: np.ndarray, nav: np.ndarray, nav_ring: np.ndarray,
+                  prev: np.ndarray, counters: np.ndarray, ratios: np.ndarray,
+                  fused: np.ndarray, meas: np.ndarray, u: np.ndarray, act: np.ndarray,
+                  scratch: np.ndarray) -> int:
+    """One control period on estimates (module docstring): control on the estimate, the
+    plant, the sensors, the filter at the delayed horizon, the output predictor.  Returns
+    ``closed_loop_step``'s flags; ``meas`` gets the estimate the control law read;
+    ``scratch`` (``SCRATCH_SIZE``) is work space."""
+    q_end = scratch[0:4]
+    omega = scratch[4:7]
+    accel = scratch[7:10]
+    ring = samples.shape[0]
+    lag = counters[K_LAG]
+    k = counters[K_STEP]
+    latest = samples[(k - 1) % ring] if k > 0 else samples[0]
+    estimated_measurement(nav, latest[SAMPLE_GYRO:SAMPLE_GYRO + 3], ekf_x, meas)
+    flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref_row, wind_row, dt_ctrl,
+                             n_sub, meas, True, u, act)
+    # the sensors sample the period just flown
+    true_attitude(plant, x, q_end)
+    rx, ry, rz = rotation_between(prev[0:4], q_end)
+    omega[0], omega[1], omega[2] = rx / dt_ctrl, ry / dt_ctrl, rz / dt_ctrl
+    for j in range(3):
+        accel[j] = (x[3 + j] - prev[4 + j]) / dt_ctrl
+    fx, fy, fz = quat_rotate(prev[0], -prev[1], -prev[2], -prev[3], accel[0], accel[1],
+                             accel[2] - GRAVITY_M_S2)
+    prev[7], prev[8], prev[9] = fx, fy, fz
+    row = samples[k % ring]
+    sensor_step(sstate, prev[0:4], q_end, omega, x[0:3], x[3:6], accel, normals_row, sp,
+                dt_ctrl, (k + 1) % counters[K_GPS_EVERY] == 0, row)
+    for j in range(4):
+        prev[j] = q_end[j]
+    for j in range(3):
+        prev[4 + j] = x[3 + j]
+    running = k >= lag
+    if running:
+        before = fused[0]
+        ekf_step(ekf_x, ekf_P, samples[(k - lag) % ring], k - lag + 1, dt_ctrl, ep,
+                 earth, ratios, fused)
+        if fused[0] > before:
+            counters[K_LAST_GPS] = k - lag
+    predictor_step(nav, nav_ring, k, row, ekf_x, running, dt_ctrl, PREDICTOR_TAU_S)
+    counters[K_STEP] = k + 1
+    return flags
+
+
+@kernel(inline=True)
 def _run_sensed_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                      pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                      wind: np.ndarray, dt_ctrl: float, n_sub: int, log: np.ndarray,
@@ -84,58 +137,28 @@ def _run_sensed_body(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                      ekf_P: np.ndarray, nav: np.ndarray, nav_ring: np.ndarray,
                      prev: np.ndarray, counters: np.ndarray, ratios: np.ndarray,
                      fused: np.ndarray, est_log: np.ndarray) -> None:
-    """``closed_loop._run_closed_loop_body`` on estimates (module docstring).  ``prev``
-    (``PREV_SIZE``): the truth at the end of the last period."""
+    """``closed_loop._run_closed_loop_body`` on estimates (``sensed_period`` per period).
+    ``prev`` (``PREV_SIZE``): the truth at the end of the last period."""
     n = ref.shape[0]
     meas = np.zeros(MEAS_SIZE)
     u = np.zeros(4)
     act = np.zeros(4)
-    q_end = np.zeros(4)
-    omega = np.zeros(3)
-    accel = np.zeros(3)
+    scratch = np.zeros(SCRATCH_SIZE)
     do_log = log.shape[0] >= n
     do_est = est_log.shape[0] >= n
     wind_step = 1 if wind.shape[0] >= n else 0
     rest_time = stop_arg[2] if stop_arg.shape[0] > 2 else 0.0
     hover = cs[C_MASS] * cs[C_G]
-    ring = samples.shape[0]
-    lag = counters[K_LAG]
     status[1] = REASON_END
     bad = 0
     i = 0
     while i < n:
-        k = counters[K_STEP]
-        latest = samples[(k - 1) % ring] if k > 0 else samples[0]
-        estimated_measurement(nav, latest[SAMPLE_GYRO:SAMPLE_GYRO + 3], ekf_x, meas)
-        flags = closed_loop_step(plant, ctrl, x, cstate, pp, g, cs, ref[i],
-                                 wind[i * wind_step], dt_ctrl, n_sub, meas, True, u, act)
+        flags = sensed_period(plant, ctrl, x, cstate, pp, g, cs, ref[i], wind[i * wind_step],
+                              dt_ctrl, n_sub, sp, ep, earth, sstate, normals[i], samples,
+                              ekf_x, ekf_P, nav, nav_ring, prev, counters, ratios, fused,
+                              meas, u, act, scratch)
         if flags & 2:
             bad += 1
-        # the sensors sample the period just flown
-        true_attitude(plant, x, q_end)
-        rx, ry, rz = rotation_between(prev[0:4], q_end)
-        omega[0], omega[1], omega[2] = rx / dt_ctrl, ry / dt_ctrl, rz / dt_ctrl
-        for j in range(3):
-            accel[j] = (x[3 + j] - prev[4 + j]) / dt_ctrl
-        fx, fy, fz = quat_rotate(prev[0], -prev[1], -prev[2], -prev[3], accel[0], accel[1],
-                                 accel[2] - GRAVITY_M_S2)
-        prev[7], prev[8], prev[9] = fx, fy, fz
-        row = samples[k % ring]
-        sensor_step(sstate, prev[0:4], q_end, omega, x[0:3], x[3:6], accel, normals[i], sp,
-                    dt_ctrl, (k + 1) % counters[K_GPS_EVERY] == 0, row)
-        for j in range(4):
-            prev[j] = q_end[j]
-        for j in range(3):
-            prev[4 + j] = x[3 + j]
-        running = k >= lag
-        if running:
-            before = fused[0]
-            ekf_step(ekf_x, ekf_P, samples[(k - lag) % ring], k - lag + 1, dt_ctrl, ep,
-                     earth, ratios, fused)
-            if fused[0] > before:
-                counters[K_LAST_GPS] = k - lag
-        predictor_step(nav, nav_ring, k, row, ekf_x, running, dt_ctrl, PREDICTOR_TAU_S)
-        counters[K_STEP] = k + 1
         if do_log:
             log_row(plant, x, meas, u, act, cstate, flags, log[i])
         if do_est:
@@ -173,6 +196,15 @@ _ENTRIES = {(p, c): _make_entry(p, c)
             for p in (PLANT_PAPER, PLANT_FULL) for c in range(len(registry.CONTROLLERS))}
 
 
+def sensed_run_entry(plant: int, ctrl: int) -> Callable[..., Any]:
+    """The compiled-on-demand sensed closed loop of one plant kind and CTRL_TYPE."""
+    try:
+        return _ENTRIES[int(plant), int(ctrl)]
+    except KeyError:
+        raise ValueError(f"no closed loop for plant kind {plant!r} and CTRL_TYPE "
+                         f"{ctrl!r}") from None
+
+
 def run_sensed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                     pp: np.ndarray, g: np.ndarray, cs: np.ndarray, ref: np.ndarray,
                     wind: np.ndarray, dt_ctrl: float, n_sub: int, log: np.ndarray,
@@ -181,11 +213,7 @@ def run_sensed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
     """Fly up to ``ref.shape[0]`` periods on estimates; ``sensing`` a
     ``flight.sensing.SensingState``, ``normals`` (n, NORMALS_PER_STEP) standard normals,
     ``est_log`` (n, 10) or (0, 10).  Other arguments as ``run_closed_loop``."""
-    try:
-        entry = _ENTRIES[int(plant), int(ctrl)]
-    except KeyError:
-        raise ValueError(f"no closed loop for plant kind {plant!r} and CTRL_TYPE "
-                         f"{ctrl!r}") from None
+    entry = sensed_run_entry(plant, ctrl)
     s = sensing
     entry(x, cstate, pp, g, cs, ref, wind, dt_ctrl, n_sub, log, stop_rule, stop_arg, status,
           s.sp, s.ep, s.earth, s.sstate, normals, s.samples, s.ekf_x, s.ekf_P, s.nav,

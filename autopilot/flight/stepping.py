@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
+from autopilot.control.layout import R_YAW, REF_SIZE
 from autopilot.flight.closed_loop import REASON_DIVERGED, REASON_LANDED, STOP_LANDED, STOP_NONE
 from autopilot.flight.flight import ChunkResult, Flight
 from autopilot.flight.navigator import NavEvent, Navigator
@@ -27,6 +28,10 @@ LAND_REST_S = 0.3
 """Time (s) resting on the ground with low thrust that counts as landed."""
 LAND_THRUST_FRACTION = 0.75
 """Thrust below this fraction of m*g counts as low for landing detection."""
+GROUND_REST_DEPTH_M = 5.0
+"""Depth (m) below the ground of the reference a vehicle resting disarmed flies: its
+control law asks for less than the ground idle thrust, so the rotors stay still
+(``closed_loop_step``'s ground idle) while its sensors sample and its filter runs."""
 
 
 class ReferenceSource(Protocol):
@@ -93,3 +98,22 @@ def advance_chunk(source: ReferenceSource, flight: Flight, t_limit_s: float, *,
         events = source.update(flight.t_s, flight.est_pos_ned, flight.est_vel_ned, landed)
     return Chunk(t_s=t[:res.steps], ref=ref[:res.steps], result=res, events=events,
                  landed=landed)
+
+
+def rest_on_ground(flight: Flight, t_limit_s: float, *,
+                   max_chunk_s: float = MAX_CHUNK_S) -> None:
+    """Fly the whole periods up to ``t_limit_s`` resting on the ground, rotors still
+    (``GROUND_REST_DEPTH_M``): with realistic sensing the sensors sample the vehicle
+    standing and the filter runs, as on a vehicle waiting to arm (ArduPilot's GPS and
+    EKF work on the ground).  The clock is kept exact as by ``advance_chunk``."""
+    dt = flight.dt_s
+    k_end = int(math.floor(t_limit_s / dt + 1e-6))
+    most = max(1, int(round(max_chunk_s / dt)))
+    while (k0 := control_index(flight)) < k_end:
+        n = min(k_end - k0, most)
+        ref = np.zeros((n, REF_SIZE))
+        ref[:, 0], ref[:, 1] = flight.x[0], flight.x[1]
+        ref[:, 2] = GROUND_REST_DEPTH_M
+        ref[:, R_YAW] = flight.euler_rad[2]
+        res = flight.advance(ref, log=False)
+        flight.t_s = (k0 + max(1, res.steps)) * dt

@@ -1,17 +1,18 @@
 """Compile (or load from numba's disk cache) the closed-loop entries ahead of need.
 
-Each (plant, controller) combination has two entries (``closed_loop._make_entries``):
-``run``, the closed loop that ``Flight.advance`` (so `fly`, the vehicle and campaigns)
-calls, and ``batch``, the swarm ITAE kernel of the tuner and the step tests.  Each takes
-10-20 s to compile on an empty cache and milliseconds to load from a warm one; this
-module calls each once with a few control periods, so the next process (or the next
-call here) only loads it.
+Each (plant, controller) combination has four entries: ``run``, the closed loop that
+``Flight.advance`` (so `fly`, the vehicle and campaigns) calls, and ``batch``, the swarm
+ITAE kernel of the tuner and the step tests (``closed_loop``), each on the true state;
+``sensed`` and ``sensed_batch``, the same two flown on estimates (``sensed_loop``,
+``sensed_swarm``: realistic sensing).  Each takes 10-60 s to compile on an empty cache
+and milliseconds to load from a warm one; this module calls each once with a few
+control periods, so the next process (or the next call here) only loads it.
 
-    python -m autopilot.flight.warmup [--reverse] [--plant P] [--kind K] [--skip P:C:K]
-                                      [--only P:C:K] [--nice N]
+    python -m autopilot.flight.warmup [--reverse] [--plant P] [--kind K ...]
+                                      [--skip P:C:K] [--only P:C:K] [--nice N]
 
-compiles all twelve (or those of one plant and/or kind, or just the ``--only`` ones,
-less the ``--skip``ped ones),
+compiles all 24 (or those of one plant and/or the kinds named, or just the ``--only``
+ones, less the ``--skip``ped ones),
 printing the seconds each took and whether it was compiled or loaded from the cache
 (``entry_line``, which the vehicle prints too); ``--reverse`` goes from the last
 combination to the first (the test suite starts one so while it works from the first);
@@ -35,9 +36,14 @@ from autopilot.control.layout import REF_SIZE
 from autopilot.flight import closed_loop
 from autopilot.flight.closed_loop import batch_itae
 from autopilot.flight.flight import Flight
+from autopilot.flight.sensed_loop import sensed_run_entry
+from autopilot.flight.sensed_swarm import batch_sensed_itae, sensed_batch_entry, sensed_start
 from sim.layout import PLANT_NAMES
+from sim.sensor_params import SensorParams
 
-KINDS = ("run", "batch")
+KINDS = ("run", "batch", "sensed", "sensed_batch")
+SENSED_KINDS = {"run": "sensed", "batch": "sensed_batch"}
+"""The entry a kind flies with realistic sensing."""
 
 
 def entries() -> Iterator[tuple[str, str, str]]:
@@ -54,10 +60,21 @@ def compile_entry(plant: str, controller: str, kind: str) -> float:
     if kind not in KINDS:
         raise ValueError(f"unknown entry kind '{kind}' ({' or '.join(KINDS)})")
     t0 = time.perf_counter()
-    flight = Flight(plant=plant, controller=controller, rng=np.random.default_rng(0))
+    sensors = SensorParams() if kind in ("sensed", "sensed_batch") else None
+    flight = Flight(plant=plant, controller=controller, rng=np.random.default_rng(0),
+                    sensors=sensors)
     ref = np.zeros((4, REF_SIZE))
-    if kind == "run":
+    if kind in ("run", "sensed"):
         flight.advance(ref)
+    elif kind == "sensed_batch":
+        assert sensors is not None
+        start = sensed_start(sensors, "realistic", 0, flight.plant_kind, flight.x,
+                             flight.dt_s, ref.shape[0])
+        batch_sensed_itae(flight.plant_kind, registry.spec(controller).ctrl_type,
+                          flight.x.copy(), flight.pp, flight.gains[controller].as_array()[None, :],
+                          flight.cs, ref, np.zeros((1, 3)), flight.dt_s, flight.substeps,
+                          np.ones(6), 1e6, np.array([np.inf]), np.zeros(1, dtype=np.int64),
+                          start)
     else:
         gains = flight.gains[controller].as_array()[None, :]
         batch_itae(flight.plant_kind, registry.spec(controller).ctrl_type, flight.x.copy(),
@@ -68,8 +85,12 @@ def compile_entry(plant: str, controller: str, kind: str) -> float:
 
 
 def _dispatcher(plant: str, controller: str, kind: str) -> Any:
-    return closed_loop.kernel_entries(PLANT_NAMES[plant], registry.spec(controller).ctrl_type)[
-        KINDS.index(kind)]
+    kind_no, ctrl = PLANT_NAMES[plant], registry.spec(controller).ctrl_type
+    if kind == "sensed":
+        return sensed_run_entry(kind_no, ctrl)
+    if kind == "sensed_batch":
+        return sensed_batch_entry(kind_no, ctrl)
+    return closed_loop.kernel_entries(kind_no, ctrl)[KINDS.index(kind)]
 
 
 def entry_loaded(plant: str, controller: str, kind: str) -> bool:
@@ -108,7 +129,8 @@ def main(argv: list[str] | None = None) -> int:
                                 description="Compile the closed-loop kernels into the cache.")
     p.add_argument("--reverse", action="store_true", help="last combination first")
     p.add_argument("--plant", choices=tuple(PLANT_NAMES), help="only this plant's entries")
-    p.add_argument("--kind", choices=KINDS, help="only entries of this kind")
+    p.add_argument("--kind", choices=KINDS, action="append", default=None,
+                   help="only entries of this kind (repeatable)")
     p.add_argument("--skip", action="append", default=[], metavar="PLANT:CONTROLLER:KIND",
                    help="leave this entry out (repeatable)")
     p.add_argument("--only", action="append", default=[], metavar="PLANT:CONTROLLER:KIND",
@@ -123,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.nice > 0:
         os.nice(args.nice)
     order = [e for e in entries() if e not in skip and args.plant in (None, e[0])
-             and args.kind in (None, e[2]) and (not only or e in only)]
+             and (args.kind is None or e[2] in args.kind) and (not only or e in only)]
     if args.reverse:
         order.reverse()
     total = 0.0

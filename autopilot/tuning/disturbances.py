@@ -33,10 +33,16 @@ from autopilot.control import registry
 from autopilot.control.gains import ControlSettings, pack_control_settings
 from autopilot.control.layout import CHANNELS, REF_SIZE
 from autopilot.flight.reference import LineSegment
-from autopilot.tuning.step_tests import StepExperiment, StepSettings, start_state
+from autopilot.tuning.step_tests import (
+    StepExperiment,
+    StepSettings,
+    experiment_sensing,
+    start_state,
+)
 from sim.environment import wind_from_speed, wind_series
 from sim.layout import PLANT_NAMES
 from sim.params import SimParams, pack_plant_params
+from sim.sensor_params import SensorParams
 
 OBJECTIVES = ("paper", "robust")
 """``paper``: the step tests only (eq. 40 as the paper); ``robust``: plus the cases below."""
@@ -104,9 +110,12 @@ def disturbances_for(objective: str, stage: str) -> tuple[Disturbance, ...]:
 def disturbance_experiment(case: Disturbance, controller: str,
                            params: SimParams | None = None,
                            steps: StepSettings | None = None,
-                           control: ControlSettings | None = None) -> StepExperiment:
+                           control: ControlSettings | None = None,
+                           sensors: SensorParams | None = None, sensing: str = "ideal",
+                           sensor_seed: int = 0) -> StepExperiment:
     """The swarm-kernel experiment of one case: hover at the step tests' start altitude,
-    outer loop on, the case's wind series, weights on x, y and z."""
+    outer loop on, the case's wind series, weights on x, y and z; on estimates with
+    ``sensors`` (``step_tests.make_experiment``)."""
     params = params or SimParams()
     steps = steps or StepSettings()
     control = replace(control or ControlSettings(), outer_loop=True)
@@ -125,10 +134,12 @@ def disturbance_experiment(case: Disturbance, controller: str,
                   drag_n_per_m_s=params.environment.drag_n_per_m_s)
     wind, _ = wind_series(n, dt, env, np.random.default_rng(case.seed))
     weights = np.array([case.weight if ch in POSITION_CHANNELS else 0.0 for ch in CHANNELS])
+    x0 = start_state(case.plant, params, alt)
     return StepExperiment(
         stage=case.name, controller=controller, plant=case.plant,
         plant_kind=PLANT_NAMES[case.plant], ctrl_kind=registry.spec(controller).ctrl_type,
-        x0=start_state(case.plant, params, alt), pp=pack_plant_params(params),
+        x0=x0, pp=pack_plant_params(params),
         cs=pack_control_settings(params, control, case.plant), ref=ref,
         dt_s=dt, substeps=params.substeps, weights=weights, penalty=steps.penalty,
-        wind=np.ascontiguousarray(wind))
+        wind=np.ascontiguousarray(wind),
+        sensing=experiment_sensing(sensors, sensing, sensor_seed, case.plant, x0, dt, n))

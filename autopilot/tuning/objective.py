@@ -26,6 +26,7 @@ from autopilot.tuning.step_tests import (
     stage_indices,
 )
 from sim.params import SimParams
+from sim.sensor_params import SensorParams
 
 # A row pruned in a later experiment must be *robustly* above its ceiling, whatever the
 # rounding of the sum over experiments: prune a relative 1e-12 late.
@@ -66,18 +67,22 @@ def sub_vector_cost(sub: np.ndarray, ceiling: np.ndarray | None = None, *,
 def stage_experiments(stage: str, controller: str, plant: str = "paper",
                       params: SimParams | None = None, steps: StepSettings | None = None,
                       control: ControlSettings | None = None,
-                      robust_plants: tuple[str, ...] = (), objective: str = "paper"
-                      ) -> tuple[StepExperiment, ...]:
+                      robust_plants: tuple[str, ...] = (), objective: str = "paper",
+                      sensors: SensorParams | None = None, sensing: str = "ideal",
+                      sensor_seed: int = 0) -> tuple[StepExperiment, ...]:
     """Every experiment a stage's cost flies, in the order they are flown: the step
     test on ``plant``; per robustness plant the same test there (if it differs) and
-    the ``COMBINED`` test; then the objective's disturbance cases for the stage."""
-    exps = (make_experiment(stage, controller, plant, params, steps, control),)
+    the ``COMBINED`` test; then the objective's disturbance cases for the stage.  With
+    ``sensors`` every one is flown on estimates (named ``sensing``; noise drawn from
+    ``sensor_seed``)."""
+    how = {"sensors": sensors, "sensing": sensing, "sensor_seed": sensor_seed}
+    exps = (make_experiment(stage, controller, plant, params, steps, control, **how),)
     for p in dict.fromkeys(robust_plants):
         if p != plant:
-            exps += (make_experiment(stage, controller, p, params, steps, control),)
-        exps += (make_experiment(COMBINED, controller, p, params, steps, control),)
+            exps += (make_experiment(stage, controller, p, params, steps, control, **how),)
+        exps += (make_experiment(COMBINED, controller, p, params, steps, control, **how),)
     for case in disturbances_for(objective, stage):
-        exps += (disturbance_experiment(case, controller, params, steps, control),)
+        exps += (disturbance_experiment(case, controller, params, steps, control, **how),)
     return exps
 
 
@@ -85,7 +90,8 @@ def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper"
                   params: SimParams | None = None, steps: StepSettings | None = None,
                   control: ControlSettings | None = None, threads: int | None = None,
                   robust_plants: tuple[str, ...] = (), count_periods: bool = False,
-                  objective: str = "paper") -> functools.partial:
+                  objective: str = "paper", sensors: SensorParams | None = None,
+                  sensing: str = "ideal", sensor_seed: int = 0) -> functools.partial:
     """Batch cost for PSO: (k, d) searched sub-vectors -> (k,) costs.
 
     ``d`` is the stage's channels times the controller's terms (inner: 4 channels, outer:
@@ -102,7 +108,7 @@ def stage_cost_fn(stage: str, controller: str, base: Gains, plant: str = "paper"
     if base.controller != controller:
         raise ValueError(f"base gains are {base.controller}, not {controller}")
     exps = stage_experiments(stage, controller, plant, params, steps, control,
-                             robust_plants, objective)
+                             robust_plants, objective, sensors, sensing, sensor_seed)
     return functools.partial(sub_vector_cost, exps=exps, base=base.as_array(),
                              index=stage_indices(controller, stage), threads=threads,
                              count_periods=count_periods)

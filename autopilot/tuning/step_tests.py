@@ -11,7 +11,9 @@ outer loop on, ITAE on all six channels; the tuner adds it, flown on the full pl
 
 Both stages score with ``closed_loop.batch_itae`` (eq. 40, trapezoid on the control grid),
 the same closed-loop step the flight code runs; ``tuning.objective`` adds the tests up
-into a stage's cost.
+into a stage's cost.  With sensors (``make_experiment(..., sensors=...)``) the experiment
+carries a ``flight.sensed_swarm.SensedStart`` and is flown on estimates
+(``sensed_swarm.batch_sensed_itae``, the sensed loop of the flights), scored on the truth.
 """
 
 from __future__ import annotations
@@ -42,8 +44,11 @@ from autopilot.flight.closed_loop import (
     itae_run,
     run_closed_loop,
 )
+from autopilot.flight.sensed_loop import run_sensed_loop
+from autopilot.flight.sensed_swarm import SensedStart, batch_sensed_itae, sensed_start
 from sim.layout import PLANT_FULL, PLANT_NAMES, STATE_SIZE
 from sim.params import SimParams, pack_plant_params
+from sim.sensor_params import SensorParams
 
 STAGES = ("inner", "outer")
 STAGE_CHANNELS = {"inner": ("z", "roll", "pitch", "yaw"), "outer": ("x", "y")}
@@ -86,7 +91,8 @@ class StepSettings:
 class StepExperiment:
     """Everything one experiment's kernel call needs; picklable (plain ints, floats,
     arrays).  ``wind`` (n, 3) m/s NED per control period, or (1, 3) held: still air for
-    the step tests, a wind series for the disturbance cases (``tuning.disturbances``)."""
+    the step tests, a wind series for the disturbance cases (``tuning.disturbances``).
+    ``sensing``: None flies on the true state, else on estimates from that start."""
 
     stage: str
     controller: str
@@ -102,6 +108,12 @@ class StepExperiment:
     weights: np.ndarray
     penalty: float
     wind: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
+    sensing: SensedStart | None = None
+
+    @property
+    def sensing_name(self) -> str:
+        """"ideal", or the sensing's name ("realistic" or a sensors file)."""
+        return "ideal" if self.sensing is None else self.sensing.sensing
 
     @property
     def periods(self) -> int:
@@ -146,11 +158,14 @@ def step_reference(stage: str, steps: StepSettings, n: int) -> np.ndarray:
 
 def make_experiment(stage: str, controller: str, plant: str = "paper",
                     params: SimParams | None = None, steps: StepSettings | None = None,
-                    control: ControlSettings | None = None) -> StepExperiment:
+                    control: ControlSettings | None = None,
+                    sensors: SensorParams | None = None, sensing: str = "realistic",
+                    sensor_seed: int = 0) -> StepExperiment:
     """Build one stage's step experiment; ``control.outer_loop`` is set by the stage.
 
     ``stage`` may also be ``COMBINED``: x, y, altitude and yaw steps at once, outer loop on,
-    all six channels scored (the robustness test).
+    all six channels scored (the robustness test).  ``sensors``: fly on estimates from
+    these sensors (named ``sensing`` in reports), their noise drawn from ``sensor_seed``.
     """
     if stage not in SCORED_CHANNELS:
         raise ValueError(f"unknown stage '{stage}' (inner or outer)")
@@ -162,12 +177,23 @@ def make_experiment(stage: str, controller: str, plant: str = "paper",
     control = replace(control or ControlSettings(), outer_loop=stage != "inner")
     n = max(1, int(round(steps.duration_s / params.control_dt_s)))
     weights = np.array([1.0 if ch in SCORED_CHANNELS[stage] else 0.0 for ch in CHANNELS])
+    x0 = start_state(plant, params, steps.hover_alt_m)
     return StepExperiment(
         stage=stage, controller=controller, plant=plant, plant_kind=PLANT_NAMES[plant],
-        ctrl_kind=ctrl_kind, x0=start_state(plant, params, steps.hover_alt_m),
+        ctrl_kind=ctrl_kind, x0=x0,
         pp=pack_plant_params(params), cs=pack_control_settings(params, control, plant),
         ref=step_reference(stage, steps, n), dt_s=params.control_dt_s,
-        substeps=params.substeps, weights=weights, penalty=steps.penalty)
+        substeps=params.substeps, weights=weights, penalty=steps.penalty,
+        sensing=experiment_sensing(sensors, sensing, sensor_seed, plant, x0,
+                                   params.control_dt_s, n))
+
+
+def experiment_sensing(sensors: SensorParams | None, sensing: str, seed: int, plant: str,
+                       x0: np.ndarray, dt_s: float, periods: int) -> SensedStart | None:
+    """None without sensors, else the sensed start of an experiment from ``x0``."""
+    if sensors is None:
+        return None
+    return sensed_start(sensors, sensing, seed, PLANT_NAMES[plant], x0, dt_s, periods)
 
 
 def stage_indices(controller: str, stage: str) -> np.ndarray:
@@ -204,6 +230,11 @@ def experiment_costs_flown(exp: StepExperiment, gains: np.ndarray,
     if ceil.shape != (k,):
         raise ValueError(f"ceiling must have shape ({k},), got {ceil.shape}")
     flown = np.zeros(k, dtype=np.int64)
+    if exp.sensing is not None:
+        costs = batch_sensed_itae(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, g, exp.cs,
+                                  exp.ref, exp.wind, exp.dt_s, exp.substeps, exp.weights,
+                                  exp.penalty, ceil, flown, exp.sensing)
+        return costs, int(flown.sum())
     costs = batch_itae(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, g, exp.cs, exp.ref,
                        exp.wind, exp.dt_s, exp.substeps, exp.weights, exp.penalty, ceil,
                        flown)
@@ -212,6 +243,14 @@ def experiment_costs_flown(exp: StepExperiment, gains: np.ndarray,
 
 def experiment_per_channel(exp: StepExperiment, gains: Gains) -> tuple[float, np.ndarray]:
     """(weighted cost, unweighted per-channel ITAE (6,)) of one gain set on ``exp``."""
+    if exp.sensing is not None:
+        per2 = np.zeros((1, 6))
+        costs = batch_sensed_itae(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp,
+                                  gains.as_array()[None, :], exp.cs, exp.ref, exp.wind,
+                                  exp.dt_s, exp.substeps, exp.weights, exp.penalty,
+                                  np.array([np.inf]), np.zeros(1, dtype=np.int64),
+                                  exp.sensing, per2)
+        return float(costs[0]), per2[0]
     per = np.zeros(6)
     cost, _ = itae_run(exp.plant_kind, exp.ctrl_kind, exp.x0, exp.pp, gains.as_array(),
                        exp.cs, exp.ref, exp.wind, exp.dt_s, exp.substeps, exp.weights,
@@ -230,9 +269,15 @@ def fly_step(exp: StepExperiment, gains: Gains) -> tuple[np.ndarray, np.ndarray]
     cstate = np.zeros(CTRL_STATE_SIZE)
     log = np.zeros((exp.periods, LOG_SIZE))
     status = np.zeros(3, dtype=np.int64)
-    run_closed_loop(exp.plant_kind, exp.ctrl_kind, x, cstate, exp.pp, gains.as_array(),
-                    exp.cs, exp.ref, exp.wind, exp.dt_s, exp.substeps, log,
-                    STOP_NONE, np.zeros(2), status)
+    if exp.sensing is not None:
+        start = exp.sensing.copy()
+        run_sensed_loop(exp.plant_kind, exp.ctrl_kind, x, cstate, exp.pp, gains.as_array(),
+                        exp.cs, exp.ref, exp.wind, exp.dt_s, exp.substeps, log, STOP_NONE,
+                        np.zeros(2), status, start, start.normals, np.zeros((0, 10)))
+    else:
+        run_closed_loop(exp.plant_kind, exp.ctrl_kind, x, cstate, exp.pp, gains.as_array(),
+                        exp.cs, exp.ref, exp.wind, exp.dt_s, exp.substeps, log,
+                        STOP_NONE, np.zeros(2), status)
     n = int(status[0])
     return exp.t_s[:n], log[:n]
 

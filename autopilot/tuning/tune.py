@@ -49,6 +49,7 @@ from autopilot.tuning.objective import stage_cost_fn
 from autopilot.tuning.pso import PsoProgress, PsoSettings
 from autopilot.tuning.step_tests import STAGES, StepSettings, stage_indices
 from sim.params import SimParams
+from sim.sensor_params import SensorParams
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -69,6 +70,8 @@ class TuneSettings:
     ``tuning.disturbances`` to both stages; "paper" scores the step tests only.
     ``ceilings`` stops flying a particle's experiments once its ITAE exceeds its
     personal best (``pso.minimise``): the same result, less work.
+    ``sensors``: fly every experiment on estimates from these sensors (named
+    ``sensing`` in the header; their noise drawn from ``seed``); None: the true state.
     ``workers`` 1 and no ``scheduler`` evaluate the swarm in this process (numba
     threads); ``workers`` > 1 on an embedded Dask LocalCluster of that many one-thread
     processes; ``scheduler`` ("tcp://HOST:PORT") on an existing Dask cluster (waiting
@@ -89,6 +92,8 @@ class TuneSettings:
     scheduler: str | None = None
     max_widenings: int = MAX_WIDENINGS
     objective: str = "robust"
+    sensors: SensorParams | None = None
+    sensing: str = "ideal"
 
     def __post_init__(self) -> None:
         registry.spec(self.controller)  # ValueError naming the choices
@@ -255,7 +260,9 @@ def _cost_fn(stage: str, settings: TuneSettings, params: SimParams, current: Gai
     """The stage's batch cost (``objective.stage_cost_fn``) for these settings."""
     return stage_cost_fn(stage, settings.controller, current, settings.plant, params,
                          settings.steps, settings.control, threads, settings.robust_plants,
-                         count_periods=True, objective=settings.objective)
+                         count_periods=True, objective=settings.objective,
+                         sensors=settings.sensors, sensing=settings.sensing,
+                         sensor_seed=settings.seed)
 
 
 def _tune_stage(stage: str, settings: TuneSettings, params: SimParams, current: Gains,
@@ -320,6 +327,7 @@ def tuning_header(settings: TuneSettings, params: SimParams, results: list[Stage
         "plant": settings.plant,
         "robust_plants": list(settings.robust_plants),
         "objective": settings.objective,
+        "sensors": settings.sensing,
         "disturbances": {st: [c.header() for c in disturbances_for(settings.objective, st)]
                          for st in settings.stages},
         "ceilings": bool(settings.ceilings),

@@ -20,7 +20,13 @@ from autopilot.flight.closed_loop import REASON_DIVERGED, REASON_NONFINITE_CONTR
 from autopilot.flight.filter_health import filter_health
 from autopilot.flight.flight import Flight
 from autopilot.flight.navigator import NavEvent, Navigator
-from autopilot.flight.stepping import Chunk, ReferenceSource, advance_chunk, control_index
+from autopilot.flight.stepping import (
+    Chunk,
+    ReferenceSource,
+    advance_chunk,
+    control_index,
+    rest_on_ground,
+)
 from autopilot.flight.targets import TargetSource
 from autopilot.mission.areas import FenceSettings, Geofence, RallyPoint, RallySettings, breaches
 from autopilot.mission.items.rtl import rtl_item, with_rtl
@@ -173,8 +179,11 @@ class VehicleCore:
                 kd = int(math.floor(deadline / dt + 1e-6)) + 1
                 if kd > k:
                     k_limit = min(k_limit, kd)
-            if self.source is None:  # at rest on the ground: nothing to integrate
-                self.flight.t_s = k_limit * dt
+            if self.source is None:  # at rest on the ground
+                if self.flight.sensing is not None and self.ready:
+                    rest_on_ground(self.flight, k_limit * dt, max_chunk_s=MAX_CHUNK_S)
+                else:  # the truth alone: nothing to integrate
+                    self.flight.t_s = k_limit * dt
                 continue
             chunk = advance_chunk(self.source, self.flight, k_limit * dt,
                                   max_chunk_s=MAX_CHUNK_S)

@@ -4,7 +4,8 @@ The vehicle must be ready (its flight kernels loaded) and its state finite, even
 forced.  Otherwise the mode must be armable (not
 RTL or LAND; AUTO needs a mission), and with ``arming_check`` non-zero the vehicle must
 be on the ground, still and level, inside an enabled fence and, with realistic sensing,
-have a GPS (without one the filter has no position).  ``arming_check`` 0
+have a GPS whose fixes the filter fused within ``GPS_TIMEOUT_S`` (without, the filter
+has no position; the filter runs on the ground, ``stepping.rest_on_ground``).  ``arming_check`` 0
 (ArduPilot's ARMING_CHECK 0) skips the state checks; the mode checks stay.
 """
 
@@ -14,6 +15,7 @@ import math
 
 import numpy as np
 
+from autopilot.flight.filter_health import GPS_TIMEOUT_S
 from autopilot.flight.flight import Flight
 from autopilot.vehicle.modes import UNARMABLE_MODES, Mode
 from sim.sensor_params import S_GPS_ENABLE
@@ -57,6 +59,7 @@ def prearm_failure(flight: Flight, mode: Mode, flying: bool, no_plan: str,
         return "vehicle is not level"
     if outside_fence:
         return "vehicle outside fence"
-    if flight.sensing is not None and flight.sensing.sp[S_GPS_ENABLE] < 0.5:
+    if flight.sensing is not None and (flight.sensing.sp[S_GPS_ENABLE] < 0.5
+                                       or flight.sensing.gps_age_s() > GPS_TIMEOUT_S):
         return "Need Position Estimate"  # ArduCopter's text: no GPS, no position
     return ""

@@ -1,0 +1,68 @@
+"""A realistic vehicle waiting on the ground: its rotors stay still while its GPS,
+sensors and filter run (as ArduPilot's do before arming), and arming waits for a
+position estimate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from autopilot.control import registry
+from autopilot.flight.filter_health import WITH_GPS
+from autopilot.flight.flight import Flight
+from autopilot.mavlink.params_table import apply_param
+from autopilot.mavlink.telemetry import Telemetry
+from autopilot.mission.model import Home
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
+from sim.sensor_params import SensorParams
+
+HOME = Home()
+pytestmark = pytest.mark.timeout(600)  # a cold kernel cache compiles the sensed loop
+
+
+def on_the_ground(plant: str, controller: str, seed: int = 0) -> Vehicle:
+    return Vehicle(Flight(plant=plant, controller=controller, sensors=SensorParams(),
+                          rng=np.random.default_rng(seed)), HOME)
+
+
+@pytest.mark.parametrize("plant,controller", [("full", c) for c in registry.names()]
+                         + [("paper", "pid")])
+def test_a_vehicle_waiting_to_arm_stands_still_while_its_filter_runs(plant, controller):
+    v = on_the_ground(plant, controller)
+    t = Telemetry(v, HOME)
+    x0 = v.flight.x[0:12].copy()
+    fixes = []
+    for k in range(1, 41):
+        v.step(0.5 * k)
+        gps = t.build("GPS_RAW_INT")
+        fixes.append(gps.fix_type)
+    assert v.flight.t_s == pytest.approx(20.0)
+    np.testing.assert_allclose(v.flight.x[0:12], x0, atol=1e-6)  # not a micrometre moved
+    if plant == "full":
+        assert np.all(np.abs(v.flight.x[13:16]) < 1.0)  # rad/s: the rotors never spun up
+    assert set(fixes) == {mavlink2.GPS_FIX_TYPE_3D_FIX}
+    ekf = t.build("EKF_STATUS_REPORT")
+    assert ekf.flags == WITH_GPS
+    assert max(ekf.velocity_variance, ekf.pos_horiz_variance, ekf.pos_vert_variance) < 0.8
+    err = v.flight.est_pos_ned - v.flight.pos_ned
+    assert np.linalg.norm(err[0:2]) < 2.0 and abs(err[2]) < 1.0
+    sensed = v.flight.sensing
+    assert sensed is not None and sensed.fused[0] > 80          # 5 Hz fixes for 20 s
+    assert v.set_mode(Mode.GUIDED, v.t_s).ok and v.arm(v.t_s).ok
+
+
+def test_arming_waits_for_fixes_the_filter_fused():
+    v = on_the_ground("full", "pid", seed=1)
+    assert v.set_mode(Mode.GUIDED, 0.0).ok
+    v.step(5.0)
+    apply_param(v, "SIM_GPS1_ENABLE", 0.0, {})
+    v.step(8.0)
+    out = v.arm(v.t_s)
+    assert not out.ok and "PreArm: Need Position Estimate" in out.text
+    apply_param(v, "SIM_GPS1_ENABLE", 1.0, {})
+    v.step(8.1)                       # fixes again, not yet fused (the GPS's latency)
+    assert "Need Position Estimate" in v.arm(v.t_s).text
+    v.step(10.0)
+    assert v.arm(v.t_s).ok
