@@ -29,7 +29,8 @@ from sim.params import SimParams
 from sim.sensor_params import sensing_params
 
 METRICS = ("completed", "stop_reason", "duration_s", "rms_error_m", "max_error_m", "itae",
-           "saturated_s", "items_reached", "estimate_rms_error_m", "wall_s")
+           "saturated_s", "effort_tv_nm_s", "items_reached", "estimate_rms_error_m",
+           "wall_s")
 """Metric columns of a flight row (after the FlightSpec fields and ``mission_name``)."""
 
 

@@ -30,8 +30,8 @@ SCHEMA = pa.schema(
     + [("mission_name", pa.string()), ("completed", pa.bool_()), ("stop_reason", pa.string()),
        ("duration_s", pa.float64()), ("rms_error_m", pa.float64()),
        ("max_error_m", pa.float64()), ("itae", pa.float64()), ("saturated_s", pa.float64()),
-       ("items_reached", pa.int64()), ("estimate_rms_error_m", pa.float64()),
-       ("wall_s", pa.float64())])
+       ("effort_tv_nm_s", pa.float64()), ("items_reached", pa.int64()),
+       ("estimate_rms_error_m", pa.float64()), ("wall_s", pa.float64())])
 """Columns of a flight row: the parameters, then the metrics (units in the names)."""
 
 

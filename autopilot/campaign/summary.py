@@ -4,8 +4,10 @@ rest.
 Each cell (missions, inertia scales and seeds pooled) gives the flights, the success
 rate with its Wilson 95 % score interval, the rms error's 10th/50th/90th/99th
 percentiles and the max error's 99th (m, over the flights with a finite error, failed
-ones included: a flight that diverged counts with its error), and the lowest wind at
-which that controller, plant and mass had a failed flight (None: none failed).
+ones included: a flight that diverged counts with its error), the median control effort
+(``effort_tv_nm_s``, N·m/s, over the flights that have one: rows written before the
+column existed have none), and the lowest wind at which that controller, plant and mass
+had a failed flight (None: none failed).
 ``summary_markdown`` renders it for ``DIR/summary.md``; the dict is what ``--json``
 prints.  Pure numpy.
 """
@@ -44,6 +46,12 @@ def _pct(values: np.ndarray, q: float) -> float | None:
     return float(np.percentile(values, q)) if len(values) else None
 
 
+def _finite(members: list[dict], key: str) -> np.ndarray:
+    """The finite values of ``key`` over the rows (missing or None left out)."""
+    v = np.array([r.get(key) for r in members], dtype=float)  # None -> nan
+    return v[np.isfinite(v)]
+
+
 def summarize(rows: Iterable[dict]) -> dict:
     """The summary dict: ``cells`` (one per controller/plant/sensors/wind/mass) and
     ``flights``."""
@@ -62,16 +70,15 @@ def summarize(rows: Iterable[dict]) -> dict:
         members = groups[key]
         ok = sum(1 for r in members if r["completed"])
         low, high = wilson_interval(ok, len(members))
-        rms = np.array([r["rms_error_m"] for r in members], dtype=float)
-        rms = rms[np.isfinite(rms)]
-        mx = np.array([r["max_error_m"] for r in members], dtype=float)
-        mx = mx[np.isfinite(mx)]
+        rms = _finite(members, "rms_error_m")
+        mx = _finite(members, "max_error_m")
         cells.append({
             **dict(zip(GROUP, key, strict=True)), "flights": len(members), "completed": ok,
             "success_rate": ok / len(members), "success_low": low, "success_high": high,
             "rms_p10_m": _pct(rms, 10), "rms_p50_m": _pct(rms, 50),
             "rms_p90_m": _pct(rms, 90), "rms_p99_m": _pct(rms, 99),
             "max_p99_m": _pct(mx, 99),
+            "effort_p50_nm_s": _pct(_finite(members, "effort_tv_nm_s"), 50),
             "failures_from_wind_m_s": onset.get((key[0], key[1], key[2], key[4])),
         })
     return {"flights": n_all, "cells": cells}
@@ -87,10 +94,11 @@ def summary_markdown(summary: dict, title: str, notes: Iterable[str] = ()) -> st
     lines += [f"{n}" for n in notes]
     lines += ["", "Success: completed flights (Wilson 95 % interval). rms and max: 3-D "
               "position error, m, percentiles over the cell's flights (missions, inertia "
-              "and seeds pooled).", "",
+              "and seeds pooled). effort p50: median total variation of the torques U2-U4 "
+              "per airborne second, N·m/s.", "",
               "| controller | plant | sensors | wind (m/s) | mass | flights | success "
-              "| 95 % interval | rms p50 | rms p90 | rms p99 | max p99 |",
-              "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+              "| 95 % interval | rms p50 | rms p90 | rms p99 | max p99 | effort p50 |",
+              "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
     for c in summary["cells"]:
         lines.append(
             f"| {c['controller']} | {c['plant']} | {c['sensors']} | {c['wind_m_s']:g} "
@@ -98,7 +106,7 @@ def summary_markdown(summary: dict, title: str, notes: Iterable[str] = ()) -> st
             f"| {c['flights']} | {100 * c['success_rate']:.1f} % "
             f"| {100 * c['success_low']:.1f}-{100 * c['success_high']:.1f} % "
             f"| {_f(c['rms_p50_m'])} | {_f(c['rms_p90_m'])} | {_f(c['rms_p99_m'])} "
-            f"| {_f(c['max_p99_m'])} |")
+            f"| {_f(c['max_p99_m'])} | {_f(c['effort_p50_nm_s'])} |")
     lines += ["", "## Lowest wind with a failed flight", "",
               "| controller | plant | sensors | mass | failures from (m/s) |",
               "|---|---|---|---:|---:|"]

@@ -115,6 +115,7 @@ def _print_table(out: dict) -> None:
     if out["estimate_rms_error_m"] is not None:
         table.add_row("estimate rms error (m)", f"{out['estimate_rms_error_m']:.4f}")
     table.add_row("ITAE (eq. 40)", f"{out['itae']:.2f}")
+    table.add_row("control effort U2+U3+U4 (N·m/s)", f"{out['effort_tv_nm_s']:.3f}")
     table.add_row("final position NED (m)",
                   ", ".join(f"{v:.2f}" for v in out["final_pos_ned"]))
     for breach in out["fence_breaches"]:
