@@ -45,7 +45,7 @@ def _sensing_plots(plt: object, out_dir: Path, rows: list[dict], title: str) -> 
     for plant in sorted({k[0] for k in by}):
         controllers = sorted({k[1] for k in by if k[0] == plant})
         fig, axes = plt.subplots(2, len(controllers), figsize=(3.6 * len(controllers), 6.5),
-                                 sharex=True, squeeze=False)
+                                 sharex=True, sharey="row", squeeze=False)
         for col, controller in enumerate(controllers):
             for sensors in sorted({k[2] for k in by if k[:2] == (plant, controller)}):
                 cells = by[(plant, controller, sensors)]
