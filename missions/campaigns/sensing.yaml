@@ -2,8 +2,9 @@
 # plants, flown once on the true state and once on the EKF's estimate from the modelled
 # IMU, GPS, barometer and compass, in mean winds of 0, 4 and 8 m/s (gusts 30 % of it,
 # direction uniform per seed), nominal mass.  20 seeds: each summary cell (controller x
-# plant x sensors x wind, the four missions pooled) holds 80 flights.  2,880 flights,
-# about 10 minutes on 2 workers of a 2-core machine (realistic flights cost ~3x ideal).
+# plant x sensors x wind, the four missions pooled) holds 80 flights.  2,880 flights:
+# about 17 CPU-minutes (realistic flights cost ~3x ideal), so about 10 minutes on 2
+# workers of two free cores (18 minutes while other jobs shared them, docs/campaigns.md).
 #
 #   autopilot campaign missions/campaigns/sensing.yaml --workers 2 --out campaign-sensing
 version: 1
