@@ -49,6 +49,12 @@ class SensorParams:
     mag_offset_x_gauss: float = 0.0         # hard-iron offset, body axes
     mag_offset_y_gauss: float = 0.0
     mag_offset_z_gauss: float = 0.0
+    # Appended after the first layout, so that every slot above keeps its index
+    accel_offset_x_m_s2: float = 0.0        # fixed offset on the turn-on bias, body axes
+    accel_offset_y_m_s2: float = 0.0        # (SIM_ACC1_BIAS_X/Y/Z)
+    accel_offset_z_m_s2: float = 0.0
+    accel_vibe_m_s2: float = 0.0            # vibration, rms per axis at hover thrust
+    #                                         (grows with thrust; 0: none, as SITL's default)
 
     def check(self, where: str = "sensors") -> None:
         """ValueError naming ``where`` and the key of a non-finite value, a negative
@@ -58,7 +64,7 @@ class SensorParams:
             if not math.isfinite(v):
                 raise ValueError(f"{where}: {f.name} must be finite, got {v}")
             signed = f.name.startswith(("gps_glitch", "mag_offset", "mag_declination",
-                                        "mag_inclination"))
+                                        "mag_inclination", "accel_offset"))
             if not signed and v < 0:
                 raise ValueError(f"{where}: {f.name} must be >= 0, got {v}")
         if self.gps_rate_hz <= 0:
@@ -92,6 +98,8 @@ S_MAG_FIELD = SENSOR_SLOT["mag_field_gauss"]
 S_MAG_INCL = SENSOR_SLOT["mag_inclination_rad"]
 S_MAG_DECL = SENSOR_SLOT["mag_declination_rad"]
 S_MAG_OFFSET = SENSOR_SLOT["mag_offset_x_gauss"]      # x, y, z in three slots
+S_ACC_OFFSET = SENSOR_SLOT["accel_offset_x_m_s2"]     # x, y, z in three slots
+S_ACC_VIBE = SENSOR_SLOT["accel_vibe_m_s2"]
 SENSOR_PARAMS_SIZE = len(SENSOR_FIELDS)
 
 

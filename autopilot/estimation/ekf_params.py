@@ -52,10 +52,13 @@ class EkfParams:
 
 
 def matched_ekf_params(s: SensorParams) -> EkfParams:
-    """The filter for sensors ``s``: their noises, the IMU's times ``PROCESS_MARGIN``."""
+    """The filter for sensors ``s``: their noises, the IMU's times ``PROCESS_MARGIN``;
+    the accelerometer's with its vibration at hover (``accel_vibe_m_s2``), if any."""
     return EkfParams(
         gyro_noise_rad_s=PROCESS_MARGIN * s.gyro_noise_rad_s,
-        accel_noise_m_s2=PROCESS_MARGIN * s.accel_noise_m_s2,
+        accel_noise_m_s2=PROCESS_MARGIN * (s.accel_noise_m_s2 if s.accel_vibe_m_s2 == 0.0
+                                           else math.hypot(s.accel_noise_m_s2,
+                                                           s.accel_vibe_m_s2)),
         gyro_bias_walk_rad_s2=PROCESS_MARGIN * s.gyro_bias_walk_rad_s2,
         accel_bias_walk_m_s3=PROCESS_MARGIN * s.accel_bias_walk_m_s3,
         gps_pos_std_h_m=s.gps_pos_std_h_m, gps_pos_std_v_m=s.gps_pos_std_v_m,

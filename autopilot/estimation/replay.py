@@ -55,7 +55,8 @@ def truth_from_log(pos: np.ndarray, vel: np.ndarray, euler: np.ndarray,
 
 def sense(truth: Truth, sp: np.ndarray, rng: np.random.Generator,
           gps_every: int) -> np.ndarray:
-    """Sample rows (n, SAMPLE_SIZE) of the truth; a GPS fix every ``gps_every`` periods."""
+    """Sample rows (n, SAMPLE_SIZE) of the truth; a GPS fix every ``gps_every`` periods
+    (no vibration: the truth holds no thrust)."""
     n = truth.pos.shape[0]
     state = initial_sensor_state(sp, rng)
     z = rng.standard_normal((n, NORMALS_PER_STEP))
@@ -63,7 +64,7 @@ def sense(truth: Truth, sp: np.ndarray, rng: np.random.Generator,
     for k in range(n):
         sensor_step(state, truth.q_start[k], truth.q_end[k], truth.omega_b[k],
                     truth.pos[k], truth.vel[k], truth.accel_ned[k], z[k], sp, truth.dt_s,
-                    (k + 1) % gps_every == 0, out[k])
+                    (k + 1) % gps_every == 0, 0.0, out[k])
     return out
 
 

@@ -109,8 +109,9 @@ def sensed_period(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,
                              accel[2] - GRAVITY_M_S2)
     prev[7], prev[8], prev[9] = fx, fy, fz
     row = samples[k % ring]
+    thrust_ratio = u[0] / (cs[C_MASS] * cs[C_G])   # the period's U1 over the hover thrust
     sensor_step(sstate, prev[0:4], q_end, omega, x[0:3], x[3:6], accel, normals_row, sp,
-                dt_ctrl, (k + 1) % counters[K_GPS_EVERY] == 0, row)
+                dt_ctrl, (k + 1) % counters[K_GPS_EVERY] == 0, thrust_ratio, row)
     for j in range(4):
         prev[j] = q_end[j]
     for j in range(3):

@@ -6,6 +6,10 @@ GPS_RAW_INT carries the newest fix the filter has been given (taken ``gps_lag_s`
 3D fix, the model's satellites and accuracies (h_acc, v_acc, vel_acc in mm and mm/s from
 its error spreads; HDOP/VDOP 0.8/1.2 as a clear sky's).  With the GPS off
 (SIM_GPS1_ENABLE 0) it says NO_GPS with no position; on, before its first fix, NO_FIX.
+
+VIBRATION levels are the accelerometer's, as AP_InertialSensor measures them on every
+sample (``sim.sensor_models``' vibration monitor): per axis the square root of a 2 Hz
+low-pass of the squared difference between the sample and its 5 Hz low-pass (m/s/s).
 """
 
 from __future__ import annotations
@@ -17,7 +21,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from autopilot.flight.sensing import SensingState
 from autopilot.mission.geo import deg_to_e7, local_to_global
 from autopilot.mission.model import Home
-from sim.sensor_models import SAMPLE_ACCEL, SAMPLE_BARO, SAMPLE_GYRO, SAMPLE_MAG
+from sim.sensor_models import (
+    SAMPLE_ACCEL,
+    SAMPLE_BARO,
+    SAMPLE_GYRO,
+    SAMPLE_MAG,
+    VIBE_MEAN_SQUARE,
+)
 from sim.sensor_params import (
     S_GPS_ENABLE,
     S_GPS_NOISE,
@@ -83,6 +93,13 @@ def scaled_pressure(mav: mavlink2.MAVLink, time_boot_ms: int, s: SensingState,
     """SCALED_PRESSURE of the newest barometer sample (hPa; 25 degC)."""
     alt = float(s.latest_sample()[SAMPLE_BARO])
     return mav.scaled_pressure_encode(time_boot_ms, pressure_hpa(home.alt_m + alt), 0.0, 2500)
+
+
+def vibration_levels(s: SensingState) -> tuple[float, float, float]:
+    """VIBRATION x, y, z (m/s/s) of the accelerometer model (module docstring)."""
+    ms = s.sstate[VIBE_MEAN_SQUARE:VIBE_MEAN_SQUARE + 3]
+    x, y, z = (math.sqrt(max(float(v), 0.0)) for v in ms)
+    return x, y, z
 
 
 def simstate(mav: mavlink2.MAVLink, euler: tuple[float, float, float],

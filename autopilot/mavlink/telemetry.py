@@ -35,6 +35,7 @@ from autopilot.mavlink.sensor_messages import (
     raw_imu,
     scaled_pressure,
     simstate,
+    vibration_levels,
 )
 from autopilot.mavlink.vehicle_identity import (
     CAPABILITIES,
@@ -69,7 +70,7 @@ RC_CHANNELS_MAX = 18
 RSSI_UNKNOWN = 255
 
 VIBE_FLOOR_M_S2 = (0.02, 0.02, 0.03)
-"""VIBRATION x, y, z on the ground, motors stopped (sensor noise), m/s/s."""
+"""Ideal sensing's VIBRATION x, y, z on the ground, motors stopped (sensor noise), m/s/s."""
 VIBE_IDLE_M_S2 = (0.3, 0.3, 0.5)
 """Added with the motors at their armed idle, m/s/s."""
 VIBE_HOVER_M_S2 = (1.5, 1.5, 2.5)
@@ -347,8 +348,11 @@ class Telemetry:
                                             breach_ms)
 
     def vibration_levels(self) -> tuple[float, float, float]:
-        """VIBRATION x, y, z (m/s/s): the floor, plus idle or thrust-scaled flight levels."""
+        """VIBRATION x, y, z (m/s/s): with realistic sensing the accelerometer model's
+        (``sensor_messages``); else the floor plus idle or thrust-scaled flight levels."""
         v = self.vehicle
+        if v.flight.sensing is not None:
+            return vibration_levels(v.flight.sensing)
         levels, scale = VIBE_IDLE_M_S2, (1.0 if v.armed else 0.0)
         if v.flying:
             u1 = max(float(v.flight.last_u[0]), 0.0)
