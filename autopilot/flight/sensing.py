@@ -9,7 +9,7 @@ the next one, so a flight flown in chunks is the flight flown in one.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -35,6 +35,8 @@ from sim.sensor_models import (
     initial_sensor_state,
 )
 from sim.sensor_params import (
+    S_GPS_LAG,
+    S_GPS_RATE,
     SensorParams,
     gps_lag_periods,
     gps_period_steps,
@@ -105,6 +107,30 @@ class SensingState:
         self.counters[K_LAST_GPS] = 0
         self.ratios[:] = 0.0
         self.fused[:] = 0
+
+    def set_gps_rate(self, rate_hz: float) -> None:
+        """Fixes every ``1 / rate_hz`` s from the next period on (ValueError if not > 0)."""
+        if not rate_hz > 0:
+            raise ValueError(f"GPS rate must be > 0 Hz, got {rate_hz}")
+        self.sp[S_GPS_RATE] = rate_hz
+        self.counters[K_GPS_EVERY] = gps_period_steps(
+            replace(self.sensors, gps_rate_hz=rate_hz), self.dt_s)
+
+    def set_gps_lag(self, lag_s: float) -> bool:
+        """A new GPS lag, which sizes the sample ring the filter runs behind by: True if
+        it took effect (no period flown since ``start``, as at start-up), False if the
+        flight has begun (the lag is then kept).  ValueError if negative."""
+        if not lag_s >= 0:
+            raise ValueError(f"GPS lag must be >= 0 s, got {lag_s}")
+        if self.counters[K_STEP] != 0:
+            return False
+        lag = gps_lag_periods(replace(self.sensors, gps_lag_s=lag_s), self.dt_s)
+        self.sp[S_GPS_LAG] = lag_s
+        self.samples = np.zeros((lag + 1, SAMPLE_SIZE))
+        self.nav_ring = np.zeros((lag, NAV_SIZE))
+        self.nav_ring[:] = self.nav
+        self.counters[K_LAG] = lag
+        return True
 
     def normals(self, n: int) -> np.ndarray:
         """(n, NORMALS_PER_STEP) draws for the next ``n`` periods: the pending ones
