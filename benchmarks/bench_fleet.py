@@ -31,6 +31,7 @@ Prints:
   protocol, packing), socket work (sendto, recvfrom, the selector) and the loop.
 
     .venv/bin/python benchmarks/bench_fleet.py --count 100 --seconds 60 [--fly]
+        [--sensors realistic|ideal]
         [--rss-baseline] [--find-max] [--sweep-speedup] [--profile]
 """
 
@@ -108,10 +109,14 @@ class Result:
         ]
 
 
+VEHICLE_OPTIONS: list[str] = []
+"""Options every launch passes on (``--sensors``), set once by ``main``."""
+
+
 def launch(count: int, speedup: float, gcs_port: int, sdk_base: int,
            profile_out: str | None = None) -> subprocess.Popen:
     argv = ["--speedup", f"{speedup:g}", "--out", f"udpout:127.0.0.1:{gcs_port}",
-            "--listen", "udpin:127.0.0.1:0"]
+            "--listen", "udpin:127.0.0.1:0", *VEHICLE_OPTIONS]
     if count > 1:
         argv += ["--count", str(count), "--sdk-out", f"udpout:127.0.0.1:{sdk_base}"]
     else:  # one vehicle: its two default-like endpoints
@@ -295,6 +300,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=60.0, help="measurement window, wall s")
     p.add_argument("--speedup", type=float, default=1.0)
     p.add_argument("--fly", action="store_true", help="GUIDED, arm, take off to 10 m first")
+    p.add_argument("--sensors", default="realistic",
+                   help="the vehicles' --sensors (default realistic, the vehicle's default)")
     p.add_argument("--rss-baseline", action="store_true",
                    help="a 1-vehicle run first: RSS per vehicle beyond the first")
     p.add_argument("--find-max", action="store_true",
@@ -307,6 +314,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="cProfile the fleet process over the window")
     p.add_argument("--no-main", action="store_true", help="skip the main --count run")
     args = p.parse_args(argv)
+    VEHICLE_OPTIONS[:] = ["--sensors", args.sensors]
     if not (args.seconds > 2 and math.isfinite(args.seconds)):
         p.error("--seconds must be > 2")
     base = None

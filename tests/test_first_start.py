@@ -239,7 +239,7 @@ def test_process_on_an_empty_cache_boots_serving_the_link_then_is_standby(tmp_pa
     finally:
         assert v.stop() == 0
     out = v.proc.stdout.read() if v.proc.stdout else ""
-    assert "autopilot: kernel run   paper pid" in out and "compiled" in out
+    assert "autopilot: kernel sensed paper pid" in out and "compiled" in out  # the default
     assert "autopilot: kernels ready in " in out
 
 

@@ -181,10 +181,12 @@ def test_three_vehicles_fly_different_missions_at_once_each_addressed_by_sysid(f
     line = fleet.proc.stdout.readline()
     assert line.startswith("autopilot: fleet of 3 tricopters")
     for i, sysid in enumerate(fleet.sysids):  # each its own home, SPACING_M further east
-        gp = fleet.wait(sysid, "GLOBAL_POSITION_INT")
-        north, east = global_to_local(gp.lat / 1e7, gp.lon / 1e7, HOME)
-        assert abs(north) < 0.05 and east == pytest.approx(i * SPACING_M, abs=0.05)
-        assert fleet.wait(sysid, "HOME_POSITION").longitude == gp.lon
+        home = fleet.wait(sysid, "HOME_POSITION")
+        north, east = global_to_local(home.latitude / 1e7, home.longitude / 1e7, HOME)
+        assert abs(north) < 0.01 and east == pytest.approx(i * SPACING_M, abs=0.01)
+        gp = fleet.wait(sysid, "GLOBAL_POSITION_INT")   # the estimate: near its home
+        n_est, e_est = global_to_local(gp.lat / 1e7, gp.lon / 1e7, HOME)
+        assert math.hypot(n_est - north, e_est - east) < 1.5
     # A broadcast (target 0) is answered by every vehicle, whichever socket it reached.
     fleet.conn.mav.param_request_read_send(0, 0, b"SYSID_THISMAV", -1)
     got: dict[int, float] = {}
@@ -204,10 +206,11 @@ def test_three_vehicles_fly_different_missions_at_once_each_addressed_by_sysid(f
     others_moved: list[float] = []
 
     def climbed() -> bool:
-        for s in (1, 3):
-            pos = fleet.last[s].get("LOCAL_POSITION_NED")
-            if pos is not None:
-                others_moved.append(math.hypot(math.hypot(pos.x, pos.y), pos.z))
+        for s in (1, 3):   # SIMSTATE: the true position (the estimate jitters)
+            sim = fleet.last[s].get("SIMSTATE")
+            if sim is not None:
+                n, e = global_to_local(sim.lat / 1e7, sim.lng / 1e7, HOME)
+                others_moved.append(math.hypot(n, e - (s - 1) * SPACING_M))
             assert not fleet.armed(s), f"sysid {s} armed by a command to sysid 2"
         pos = fleet.last[2].get("LOCAL_POSITION_NED")
         return pos is not None and abs(-pos.z - 3.0) < 0.1

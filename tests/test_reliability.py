@@ -240,12 +240,20 @@ def test_nan_and_inf_setpoints_change_nothing(tmp_path):
                                                 R.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                                                 POS_ONLY, 473977420, 85455940, math.nan,
                                                 0, 0, 0, 0, 0, 0, 0, 0)
+        # the target the vehicle flies is the one it had: not a bit of it changed ...
+        target = v.wait("POSITION_TARGET_LOCAL_NED")
+        held = (target.x, target.y, target.z)
+        assert math.dist(held, here) < 0.5
         worst = 0.0
         end = v.sim_s() + 5.0
         while v.sim_s() < end:
+            t = v.wait("POSITION_TARGET_LOCAL_NED")
+            assert (t.x, t.y, t.z) == held
             m = v.wait("LOCAL_POSITION_NED")
             worst = max(worst, math.dist((m.x, m.y, m.z), here))
-        assert worst < 0.05, worst
+        # ... and the vehicle holds it: its estimate moves by its noise alone (realistic
+        # sensing: centimetres of jitter, a GPS error wandering by decimetres)
+        assert worst < 0.3, worst
         assert v.mode_armed() == (GUIDED, True)
     finally:
         assert v.stop() == 0

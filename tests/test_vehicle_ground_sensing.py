@@ -34,10 +34,12 @@ def test_a_vehicle_waiting_to_arm_stands_still_while_its_filter_runs(plant, cont
     t = Telemetry(v, HOME)
     x0 = v.flight.x[0:12].copy()
     fixes = []
-    for k in range(1, 41):
-        v.step(0.5 * k)
-        gps = t.build("GPS_RAW_INT")
-        fixes.append(gps.fix_type)
+    now = 0.0
+    for k in range(60):   # uneven passes, as a loaded loop or a high speedup makes them
+        now = min(20.0, now + (0.004, 0.35, 1.3)[k % 3])
+        v.step(now)
+        if now > 1.0:     # the first fix reaches the filter after a GPS period and lag
+            fixes.append(t.build("GPS_RAW_INT").fix_type)
     assert v.flight.t_s == pytest.approx(20.0)
     np.testing.assert_allclose(v.flight.x[0:12], x0, atol=1e-6)  # not a micrometre moved
     if plant == "full":

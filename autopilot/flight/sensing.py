@@ -43,6 +43,9 @@ from sim.sensor_params import (
     pack_sensor_params,
 )
 
+SLOWEST_GPS_HZ = 1.0
+"""The slowest GPS rate a flight may switch to (SIM_GPS1_HZ's floor), Hz."""
+
 
 @dataclass
 class SensingState:
@@ -79,7 +82,7 @@ class SensingState:
         self.ep = pack_ekf_params(self.filter)
         self.earth = np.array(earth_field_ned(self.sp))
         lag = gps_lag_periods(self.sensors, self.dt_s)
-        self.samples = np.zeros((lag + 1, SAMPLE_SIZE))
+        self.samples = np.zeros((self.ring_rows(lag), SAMPLE_SIZE))
         self.nav_ring = np.zeros((lag, NAV_SIZE))
         self.ekf_x = np.zeros(X_SIZE)
         self.ekf_P = np.zeros((D_SIZE, D_SIZE))
@@ -108,10 +111,18 @@ class SensingState:
         self.ratios[:] = 0.0
         self.fused[:] = 0
 
+    def ring_rows(self, lag: int) -> int:
+        """Rows of the sample ring: the ``lag`` periods the filter runs behind, the period
+        it processes, and one period of the slowest GPS (``SLOWEST_GPS_HZ``) before it,
+        so the newest fix the filter has received is still there (``latest_fix``)."""
+        slowest = replace(self.sensors, gps_rate_hz=min(SLOWEST_GPS_HZ, self.sensors.gps_rate_hz))
+        return lag + 1 + gps_period_steps(slowest, self.dt_s)
+
     def set_gps_rate(self, rate_hz: float) -> None:
-        """Fixes every ``1 / rate_hz`` s from the next period on (ValueError if not > 0)."""
-        if not rate_hz > 0:
-            raise ValueError(f"GPS rate must be > 0 Hz, got {rate_hz}")
+        """Fixes every ``1 / rate_hz`` s from the next period on (ValueError if not
+        >= ``SLOWEST_GPS_HZ`` or the sensors' own rate, whichever is lower)."""
+        if not rate_hz >= min(SLOWEST_GPS_HZ, self.sensors.gps_rate_hz):
+            raise ValueError(f"GPS rate must be >= {SLOWEST_GPS_HZ:g} Hz, got {rate_hz}")
         self.sp[S_GPS_RATE] = rate_hz
         self.counters[K_GPS_EVERY] = gps_period_steps(
             replace(self.sensors, gps_rate_hz=rate_hz), self.dt_s)
@@ -126,7 +137,7 @@ class SensingState:
             return False
         lag = gps_lag_periods(replace(self.sensors, gps_lag_s=lag_s), self.dt_s)
         self.sp[S_GPS_LAG] = lag_s
-        self.samples = np.zeros((lag + 1, SAMPLE_SIZE))
+        self.samples = np.zeros((self.ring_rows(lag), SAMPLE_SIZE))
         self.nav_ring = np.zeros((lag, NAV_SIZE))
         self.nav_ring[:] = self.nav
         self.counters[K_LAG] = lag
