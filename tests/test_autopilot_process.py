@@ -117,8 +117,8 @@ def ibsm_in_cache() -> None:
     run: the vehicle's own background warm-up puts it there, but the suite turns that off
     for its vehicles and runs one warm-up of its own, which may not have reached this
     entry yet.  A switch to a kernel never compiled stops the loop while numba compiles
-    it (20-40 s)."""
-    warmup.compile_entry("paper", "ibsm", "run")
+    it (20-90 s)."""
+    warmup.compile_entry("paper", "ibsm", "sensed")  # the vehicle's default sensing
 
 
 def test_params_list_read_set_persist_and_switch_controller_in_flight(ibsm_in_cache, vehicle,

@@ -23,7 +23,8 @@ def gcs(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess:
 def fleet(tmp_path):
     port = free_udp_port()
     vehicle = Autopilot(port, speedup=20.0, log=tmp_path / "fleet.log", extra=(
-        "--count", "3", "--listen", "udpin:127.0.0.1:0", "--sdk-out", "none")).start()
+        "--count", "3", "--listen", "udpin:127.0.0.1:0", "--sdk-out", "none",
+        "--sensors", "ideal")).start()  # the truth: the tracking bounds are the paper's
     yield f"udpin:127.0.0.1:{port}"
     vehicle.stop()
 

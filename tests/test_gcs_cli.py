@@ -96,7 +96,11 @@ def port(tmp_path_factory):
     if not autopilot_available():
         pytest.skip("the autopilot vehicle is not built yet")
     p = free_udp_port()
-    ap = Autopilot(p, log=tmp_path_factory.mktemp("ap") / "autopilot.log").start()
+    # ideal sensing: the tracking bounds below are the truth's (0.10 m rms, 0.30 m max, as
+    # `autopilot fly` on the paper plant); on estimates the GCS would see the GPS's error
+    # too (realistic tracking: tests/test_sensed_flight.py)
+    ap = Autopilot(p, log=tmp_path_factory.mktemp("ap") / "autopilot.log",
+                   extra=("--sensors", "ideal")).start()
     yield p
     ap.stop()
 

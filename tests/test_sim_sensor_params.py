@@ -72,6 +72,9 @@ def test_the_defaults_are_the_models_in_sitl_units():
     assert (other["SIM_ACC1_RND"], other["SIM_MAG1_OFS_Y"]) == (0.05, pytest.approx(100.0))
     assert other["SIM_GPS1_LAG_MS"] == 200.0
     assert set(d) <= {s.name for s in param_specs(Flight().gains, "pid")}
+    table = {s.name: s.default for s in param_specs(Flight().gains, "pid", sensors=SensorParams(
+        accel_noise_m_s2=0.05))}                  # a vehicle started with a sensors file
+    assert table["SIM_ACC1_RND"] == 0.05
 
 
 @pytest.mark.parametrize("name,bad", [

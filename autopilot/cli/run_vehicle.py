@@ -63,7 +63,7 @@ def build_vehicle(args: argparse.Namespace, argv: list[str], *, flight: Flight, 
     def table(sysid: int) -> tuple[ParamSpec, ...]:
         return param_specs(flight.gains, flight.controller, vehicle.settings,
                            args.wind_m_s or 0.0, args.wind_dir_deg or 0.0, sysid=sysid,
-                           control=flight.settings)
+                           control=flight.settings, sensors=flight.sensors)
 
     specs = table(sysid)
     saved: dict[str, float] = {}

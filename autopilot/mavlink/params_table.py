@@ -34,6 +34,7 @@ from autopilot.mavlink.param_spec import ParamSpec
 from autopilot.mavlink.params_fence import apply_fence_param, fence_param_specs
 from autopilot.vehicle.settings import VehicleSettings
 from autopilot.vehicle.vehicle import Vehicle
+from sim.sensor_params import SensorParams
 
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
 INT8 = mavlink2.MAV_PARAM_TYPE_INT8
@@ -76,7 +77,8 @@ def gain_names() -> dict[str, tuple[str, str, str]]:
 def param_specs(gains: Mapping[str, Gains], controller: str,
                 settings: VehicleSettings | None = None, wind_m_s: float = 0.0,
                 wind_from_deg: float = 0.0, sysid: int = 1,
-                control: ControlSettings | None = None) -> tuple[ParamSpec, ...]:
+                control: ControlSettings | None = None,
+                sensors: SensorParams | None = None) -> tuple[ParamSpec, ...]:
     """The whole table; defaults are the given starting gains, controller and settings
     (``control``: the flight's control settings; ``sysid``: the running system id)."""
     s = settings or VehicleSettings()
@@ -128,7 +130,7 @@ def param_specs(gains: Mapping[str, Gains], controller: str,
     ]
     specs += fence_param_specs()
     specs += (params_shaping.specs(control) + params_battery.specs(s.battery)
-              + params_ardupilot.specs(sysid) + params_sim.specs())
+              + params_ardupilot.specs(sysid) + params_sim.specs(sensors))
     return tuple(specs)
 
 
