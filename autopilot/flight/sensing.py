@@ -162,8 +162,8 @@ class SensingState:
 
     def gps_age_s(self) -> float:
         """Seconds of the filter's time since it last fused a GPS fix."""
-        k = self.counters[K_STEP] - self.counters[K_LAG]
-        return max(0.0, (k - self.counters[K_LAST_GPS]) * self.dt_s)
+        c = self.counters.tolist()   # plain ints: this is called many times a second
+        return max(0.0, (c[K_STEP] - c[K_LAG] - c[K_LAST_GPS]) * self.dt_s)
 
     def latest_fix(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(position NED m, velocity NED m/s) of the newest fix the filter has received

@@ -307,8 +307,8 @@ class VehicleCore:
 
     def _check_ekf(self, t: float) -> None:
         """The EKF failsafe (``vehicle.ekf_check``), with realistic sensing only."""
-        if self.flight.sensing is None or not self.ready:
-            return
+        if self.flight.sensing is None or not self.ready or t < self._ekf.next_s - 1e-9:
+            return  # (between two of its 10 Hz looks the check would not look)
         s = self.settings
         what = self._ekf.update(t, filter_health(self.flight.sensing), s.fs_ekf_thresh)
         if what == "cleared":
