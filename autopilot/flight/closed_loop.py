@@ -31,6 +31,7 @@ from autopilot.control.layout import (
     R_YAW,
 )
 from autopilot.control.registry import control_law
+from autopilot.flight.entry_table import entry_for
 from sim.integrate import rk4_step_full, rk4_step_paper
 from sim.jit import kernel
 from sim.layout import PLANT_FULL, PLANT_PAPER
@@ -350,11 +351,7 @@ _ENTRIES = {(p, c): _make_entries(p, c)
 
 
 def kernel_entries(plant: int, ctrl: int) -> tuple[Callable[..., Any], ...]:
-    try:
-        return _ENTRIES[int(plant), int(ctrl)]
-    except KeyError:
-        raise ValueError(f"no closed loop for plant kind {plant!r} and CTRL_TYPE "
-                         f"{ctrl!r}") from None
+    return entry_for(_ENTRIES, plant, ctrl)
 
 
 def run_closed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,

@@ -36,6 +36,7 @@ from autopilot.flight.closed_loop import (
     log_row,
     stop_after,
 )
+from autopilot.flight.entry_table import entry_for
 from sim.jit import kernel
 from sim.layout import PLANT_FULL, PLANT_PAPER
 from sim.rigid_body import body_rates_to_euler_rates, euler_to_quat, quat_rotate, quat_to_euler
@@ -199,11 +200,7 @@ _ENTRIES = {(p, c): _make_entry(p, c)
 
 def sensed_run_entry(plant: int, ctrl: int) -> Callable[..., Any]:
     """The compiled-on-demand sensed closed loop of one plant kind and CTRL_TYPE."""
-    try:
-        return _ENTRIES[int(plant), int(ctrl)]
-    except KeyError:
-        raise ValueError(f"no closed loop for plant kind {plant!r} and CTRL_TYPE "
-                         f"{ctrl!r}") from None
+    return entry_for(_ENTRIES, plant, ctrl)
 
 
 def run_sensed_loop(plant: int, ctrl: int, x: np.ndarray, cstate: np.ndarray,

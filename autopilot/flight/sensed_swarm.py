@@ -26,6 +26,7 @@ from numba import prange
 from autopilot.control import registry
 from autopilot.control.layout import CTRL_STATE_SIZE, MEAS_SIZE
 from autopilot.flight.closed_loop import channel_errors, diverged, itae_add
+from autopilot.flight.entry_table import entry_for
 from autopilot.flight.sensed_loop import SCRATCH_SIZE, sensed_period
 from autopilot.flight.sensing import SensingState
 from sim.jit import kernel
@@ -156,11 +157,7 @@ _ENTRIES = {(p, c): _make_entry(p, c)
 
 def sensed_batch_entry(plant: int, ctrl: int) -> Callable[..., Any]:
     """The compiled-on-demand sensed swarm kernel of one plant kind and CTRL_TYPE."""
-    try:
-        return _ENTRIES[int(plant), int(ctrl)]
-    except KeyError:
-        raise ValueError(f"no closed loop for plant kind {plant!r} and CTRL_TYPE "
-                         f"{ctrl!r}") from None
+    return entry_for(_ENTRIES, plant, ctrl)
 
 
 def batch_sensed_itae(plant: int, ctrl: int, x0: np.ndarray, pp: np.ndarray,
