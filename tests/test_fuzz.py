@@ -31,7 +31,11 @@ R = mavlink2
 
 
 def test_fuzzer_is_seeded_and_filters_what_the_vehicle_would_obey():
-    assert [Fuzzer(7).packet() for _ in range(50)] == [Fuzzer(7).packet() for _ in range(50)]
+    a, b, c = Fuzzer(7), Fuzzer(7), Fuzzer(8)
+    stream = [a.packet() for _ in range(50)]
+    assert stream == [b.packet() for _ in range(50)]       # one seed, one stream
+    assert len(set(stream)) > 40                            # a stream, not one packet
+    assert stream != [c.packet() for _ in range(50)]       # another seed, another stream
     m = mavlink2.MAVLink(None)
     assert moves_the_vehicle(m.set_mode_encode(1, 1, 9))
     assert not moves_the_vehicle(m.set_mode_encode(7, 1, 9))  # someone else's

@@ -92,7 +92,7 @@ class MavProxy:
         env = dict(os.environ, MAVLINK20="1")
         self.proc = subprocess.Popen(
             [sys.executable, exe, f"--master=udpin:127.0.0.1:{port}", "--no-state",
-             "--default-modules=wp,mode,param,cmdlong,arm,misc", "--mav20"],
+             "--default-modules=wp,mode,param,cmdlong,arm,misc,fence", "--mav20"],
             cwd=workdir, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True)
         self.lines: queue.Queue[str] = queue.Queue()
@@ -124,7 +124,7 @@ class MavProxy:
         stop_process(self.proc, 10.0)
 
 
-def test_mavproxy_loads_lists_a_wpl_file_and_sets_a_mode(tmp_path):
+def test_mavproxy_loads_lists_a_wpl_file_sets_a_mode_and_enables_the_fence(tmp_path):
     if importlib.util.find_spec("MAVProxy") is None:
         pytest.skip("MAVProxy is not installed (pip install -e '.[interop]')")
     os.environ["MAVLINK20"] = "1"
@@ -161,6 +161,12 @@ def test_mavproxy_loads_lists_a_wpl_file_and_sets_a_mode(tmp_path):
         hb = check.recv_match(type="HEARTBEAT", blocking=True, timeout=30,
                               condition="HEARTBEAT.custom_mode == 4")
         assert hb is not None and hb.custom_mode == 4
+        # `fence enable` is MAV_CMD_DO_FENCE_ENABLE: the vehicle sets FENCE_ENABLE and,
+        # with its fence on, streams FENCE_STATUS (seen on the other link)
+        check.recv_match(type="HEARTBEAT", blocking=True, timeout=30)
+        assert check.recv_match(type="FENCE_STATUS", blocking=True, timeout=3) is None
+        mp.send("fence enable")
+        assert check.recv_match(type="FENCE_STATUS", blocking=True, timeout=30) is not None
     finally:
         mp.close()
         check.close()

@@ -53,8 +53,10 @@ STATE_COMMANDS = frozenset({
     CMD.MAV_CMD_COMPONENT_ARM_DISARM, CMD.MAV_CMD_NAV_TAKEOFF, CMD.MAV_CMD_NAV_LAND,
     CMD.MAV_CMD_NAV_RETURN_TO_LAUNCH, CMD.MAV_CMD_MISSION_START, CMD.MAV_CMD_DO_SET_MODE,
     CMD.MAV_CMD_DO_REPOSITION, CMD.MAV_CMD_SET_MESSAGE_INTERVAL,
-    CMD.MAV_CMD_DO_SET_MISSION_CURRENT, CMD.MAV_CMD_DO_SET_SERVO,
+    CMD.MAV_CMD_DO_SET_MISSION_CURRENT, CMD.MAV_CMD_DO_SET_SERVO, CMD.MAV_CMD_DO_FENCE_ENABLE,
 })
+SetParam = Callable[[str, float, float], list[Message]]
+"""(name, value, now_s) -> the PARAM_VALUE messages of a parameter a command sets."""
 
 
 @dataclass(frozen=True)
@@ -118,8 +120,10 @@ class CommandHandler:
     """Executes commands on a vehicle (see the module docstring)."""
 
     def __init__(self, vehicle: Vehicle, telemetry: Telemetry, streams: StreamScheduler,
-                 sysid: int = 1, compid: int = 1, link_time_scale: float = 1.0) -> None:
+                 sysid: int = 1, compid: int = 1, link_time_scale: float = 1.0,
+                 set_param: SetParam | None = None) -> None:
         self.vehicle = vehicle
+        self.set_param = set_param
         self.link_time_scale = link_time_scale
         self.telemetry = telemetry
         self.mission = telemetry.mission
@@ -144,6 +148,7 @@ class CommandHandler:
             CMD.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
             CMD.MAV_CMD_DO_SEND_BANNER: self._banner,
             CMD.MAV_CMD_DO_SET_SERVO: self._set_servo,
+            CMD.MAV_CMD_DO_FENCE_ENABLE: self._fence_enable,
         }
 
     @property
@@ -222,6 +227,17 @@ class CommandHandler:
         channel = _whole(cmd.p[0], "param1 (servo output)", 1, 16)
         pwm = _whole(cmd.p[1], "param2 (PWM)", 0, 65535)
         return self._result(self.vehicle.set_servo(channel, pwm, now_s))
+
+    def _fence_enable(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
+        """MAV_CMD_DO_FENCE_ENABLE, as ArduCopter: param1 0 disables and 1 enables the
+        fence by setting FENCE_ENABLE (its PARAM_VALUE follows the ACK), 2 disables the
+        floor only (this vehicle has no floor fence: nothing changes)."""
+        what = _whole(cmd.p[0], "param1 (0 disable, 1 enable, 2 disable floor)", 0, 2)
+        if what == 2:
+            return ACCEPTED, []
+        if self.set_param is None:
+            raise CommandError("no parameter table to set FENCE_ENABLE in")
+        return ACCEPTED, self.set_param("FENCE_ENABLE", float(what), now_s)
 
     def _set_mode(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
         base = _whole(cmd.p[0], "param1 (base mode)", 0, 255)

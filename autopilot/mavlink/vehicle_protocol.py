@@ -117,7 +117,8 @@ class VehicleProtocol:
         self.telemetry = Telemetry(vehicle, vehicle.home, sysid, compid, unix_start_s,
                                    self.mission)
         self.commands = CommandHandler(vehicle, self.telemetry, self.streams, sysid, compid,
-                                       link_time_scale=self.link_time_scale)
+                                       link_time_scale=self.link_time_scale,
+                                       set_param=self._set_param)
         self.mav = self.telemetry.mav
         self._mission_version = self.missions.version
         self._area_versions = (self.missions.versions[FENCE], self.missions.versions[RALLY])
@@ -173,6 +174,11 @@ class VehicleProtocol:
         out += [(BROADCAST, m) for m in self.params.poll(self._link_s(now_s))]
         out += self.missions.poll(self._link_s(now_s))
         return out
+
+    def _set_param(self, name: str, value: float, now_s: float) -> list[Message]:
+        """A parameter a command sets (MAV_CMD_DO_FENCE_ENABLE): stored, carried into the
+        vehicle and saved as a PARAM_SET's would be; its PARAM_VALUE."""
+        return self.params.set_value(name, value, self._link_s(now_s), notify=True)
 
     def _link_s(self, now_s: float) -> float:
         """The link's clock: simulated time divided by ``link_time_scale``."""
