@@ -36,9 +36,10 @@ from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home, Mission
 from autopilot.vehicle.mission import MissionState, Plan
 from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.settings import VehicleSettings
 from autopilot.vehicle.vehicle import Vehicle
 from tests.support.mission_command_items import at, cmd
-from tests.support.vehicle_protocol_gcs import Gcs, of
+from tests.support.vehicle_protocol_gcs import Gcs, ack_result, of
 
 M = mavlink2
 HOME = Home()
@@ -249,18 +250,19 @@ def test_do_set_servo_shows_in_servo_output_raw():
     assert reached[:4] == [1, 2, 3, 4]
 
 
-def test_rtl_with_a_land_start_flies_the_landing_sequence_as_auto_rtl():
+def test_do_land_start_flies_the_landing_sequence_as_auto_rtl():
+    """MAV_CMD_DO_LAND_START enters AUTO_RTL (27), as ArduCopter; RTL stays RTL even with
+    a landing sequence in the plan (tested below)."""
     items = [home_item(HOME), at(1, 22, 0, 0, 2), at(2, 16, 4, 0, 2), at(3, 16, 4, 4, 2),
              cmd(4, 189), at(5, 16, 0, 4, 2), MavItem(seq=6, frame=6, command=21)]  # land here
     g = Gcs()
     assert g.upload(items) == M.MAV_MISSION_ACCEPTED
     fly_protocol(g, 60.0, stop=lambda o: 2 in [m.seq for m in of(o, "MISSION_CURRENT")])
     g.run(1.0)
-    out = g.cmd(M.MAV_CMD_DO_SET_MODE, 1, Mode.RTL)
+    out = g.cmd(M.MAV_CMD_DO_LAND_START)
+    assert ack_result(out, M.MAV_CMD_DO_LAND_START) == M.MAV_RESULT_ACCEPTED
     out += g.run(0.5)
     assert of(out, "HEARTBEAT")[-1].custom_mode == Mode.AUTO_RTL == 27
-    texts = [m.text for m in of(g.heard, "STATUSTEXT")]
-    assert any("AUTO_RTL" in t for t in texts)
     while g.vehicle.armed and g.now < 120.0:
         out += g.run(0.5)
     seqs = [m.seq for m in of(out, "MISSION_CURRENT")]
@@ -284,10 +286,31 @@ def test_auto_rtl_is_refused_without_a_landing_sequence_and_rtl_stays_rtl():
     refused = v.set_mode(Mode.AUTO_RTL, v.t_s)
     assert not refused.ok and "no DO_LAND_START" in refused.text
     assert v.set_mode(Mode.RTL, v.t_s).ok and v.mode == Mode.RTL
-    with_start = Mission("ls", (Takeoff(2.0), LandStart(), Land()))
+    with_start = Mission("ls", (Takeoff(2.0), Waypoint(2.0, 0.0, 2.0), LandStart(), Land()))
     v2 = Vehicle(Flight(), HOME)
     v2.load_plan(Plan(with_start), 0.0)
     assert v2.set_mode(Mode.RTL, 0.0).ok and v2.mode == Mode.RTL  # on the ground: plain RTL
+    v2.set_mode(Mode.AUTO, 0.0)
+    v2.arm(0.0)
+    v2.step(3.0)
+    assert v2.flying and v2.set_mode(Mode.RTL, v2.t_s).ok
+    assert v2.mode == Mode.RTL                   # a landing sequence does not change RTL
+
+
+def test_a_gcs_failsafe_asking_for_auto_rtl_flies_the_sequence_or_else_rtl():
+    """FS_GCS_ENABLE 6, "Auto DO_LAND_START or RTL" (ArduCopter's value)."""
+    for mission, expected in ((Mission("ls", (Takeoff(2.0), LandStart(), Land())),
+                               Mode.AUTO_RTL),
+                              (Mission("plain", (Takeoff(2.0), Land())), Mode.RTL)):
+        v = Vehicle(Flight(), HOME, VehicleSettings(fs_gcs_enable=6))
+        v.load_plan(Plan(mission), 0.0)
+        assert v.set_mode(Mode.GUIDED, 0.0).ok and v.arm(0.0).ok
+        assert v.takeoff(2.0, 0.0).ok
+        v.gcs_heartbeat(0.0)
+        v.step(4.0)
+        assert v.mode == Mode.GUIDED
+        v.step(4.0 + 6.0)                        # no GCS heartbeat for FS_GCS_TIMEOUT (5 s)
+        assert v.mode == expected, mission.name
 
 
 def test_the_survey_commands_example_flies_offline_and_repeats_its_pass():

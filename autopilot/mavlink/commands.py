@@ -54,6 +54,7 @@ STATE_COMMANDS = frozenset({
     CMD.MAV_CMD_NAV_RETURN_TO_LAUNCH, CMD.MAV_CMD_MISSION_START, CMD.MAV_CMD_DO_SET_MODE,
     CMD.MAV_CMD_DO_REPOSITION, CMD.MAV_CMD_SET_MESSAGE_INTERVAL,
     CMD.MAV_CMD_DO_SET_MISSION_CURRENT, CMD.MAV_CMD_DO_SET_SERVO, CMD.MAV_CMD_DO_FENCE_ENABLE,
+    CMD.MAV_CMD_DO_LAND_START,
 })
 SetParam = Callable[[str, float, float], list[Message]]
 """(name, value, now_s) -> the PARAM_VALUE messages of a parameter a command sets."""
@@ -149,6 +150,7 @@ class CommandHandler:
             CMD.MAV_CMD_DO_SEND_BANNER: self._banner,
             CMD.MAV_CMD_DO_SET_SERVO: self._set_servo,
             CMD.MAV_CMD_DO_FENCE_ENABLE: self._fence_enable,
+            CMD.MAV_CMD_DO_LAND_START: self._land_start,
         }
 
     @property
@@ -238,6 +240,12 @@ class CommandHandler:
         if self.set_param is None:
             raise CommandError("no parameter table to set FENCE_ENABLE in")
         return ACCEPTED, self.set_param("FENCE_ENABLE", float(what), now_s)
+
+    def _land_start(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
+        """MAV_CMD_DO_LAND_START, as ArduCopter: fly the plan's landing sequence (AUTO_RTL);
+        refused without one or on the ground (the vehicle says why)."""
+        del cmd  # ArduCopter picks the sequence; this vehicle flies its plan's first
+        return self._result(self.vehicle.set_mode(Mode.AUTO_RTL, now_s))
 
     def _set_mode(self, cmd: Command, now_s: float) -> tuple[int, list[Message]]:
         base = _whole(cmd.p[0], "param1 (base mode)", 0, 255)

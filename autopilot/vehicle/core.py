@@ -192,13 +192,13 @@ class VehicleCore:
     # -- internals: modes -----------------------------------------------------------
 
     def _enter(self, mode: Mode) -> None:
-        """Switch to ``mode`` (already validated) and start what it flies; RTL in flight
-        with a plan that has a DO_LAND_START flies that landing sequence (AUTO_RTL)."""
-        if mode == Mode.RTL and not self.auto_rtl_problem():
-            mode = Mode.AUTO_RTL
+        """Switch to ``mode`` (already validated) and start what it flies.  AUTO_RTL asked
+        for where it cannot fly (no landing sequence: a failsafe's "Auto DO_LAND_START or
+        RTL") is RTL, as ArduCopter falls back."""
+        if mode == Mode.AUTO_RTL and self.auto_rtl_problem():
+            mode = Mode.RTL
             if mode == self.mode:
                 return
-            self.say("RTL: mission landing sequence (AUTO_RTL)")
         entry = modes.entry(self.mode, mode, self.armed, self.flying,
                             self.settings.cruise_speed_m_s)
         if entry.pause_mission:

@@ -8,14 +8,14 @@
   it).  Leaving AUTO pauses it; re-entering resumes the current item, or restarts a
   completed mission.
 - 4 GUIDED: takeoff, reposition and streamed targets; without targets it holds.
-- 6 RTL: climb to the RTL altitude if lower, fly home, land, disarm.  In flight with a
-  plan that has a DO_LAND_START, RTL becomes 27 AUTO_RTL instead.
+- 6 RTL: climb to the RTL altitude if lower, fly home, land, disarm (a plan's
+  DO_LAND_START does not change that, as in ArduCopter).
 - 9 LAND: descend where it is, disarm on touchdown.
 - 27 AUTO_RTL (ArduCopter 4.3's "Auto RTL"): fly the plan from its first DO_LAND_START
-  on (MISSION_CURRENT and MISSION_ITEM_REACHED as in AUTO).  Entered directly, or by RTL
-  as above (ArduCopter does so when RTL_OPTIONS/the failsafe options ask for it; here
-  always, so that a plan's landing sequence is what RTL flies).  Refused without a
-  landing sequence or on the ground.
+  on (MISSION_CURRENT and MISSION_ITEM_REACHED as in AUTO).  Entered as ArduCopter
+  enters it: by a mode change to 27, by MAV_CMD_DO_LAND_START, or by a failsafe whose
+  action asks for it (FS_GCS_ENABLE 6, "Auto DO_LAND_START or RTL": RTL without a
+  landing sequence).  Refused without a landing sequence or on the ground.
 
 RTL, LAND and AUTO_RTL cannot be armed in: entering one armed on the ground disarms.
 """

@@ -30,7 +30,8 @@ class VehicleSettings:
     """Behaviour settings (SI units).
 
     ``fs_gcs_enable``: 0 off; otherwise ArduCopter's FS_GCS_ENABLE values, where 4
-    (SmartRTL or Land) and 5 (Land) land and every other value returns to launch.
+    (SmartRTL or Land) and 5 (Land) land, 6 (Auto DO_LAND_START or RTL) flies the plan's
+    landing sequence (AUTO_RTL; RTL without one) and every other value returns to launch.
     ``arming_check``: 0 skips the pre-arm checks of the vehicle's state (landed, still,
     level), as ArduPilot's ARMING_CHECK 0; the mode checks stay.
     ``cruise_speed_m_s`` and ``acceptance_radius_m`` apply to plans that set none.
@@ -66,4 +67,6 @@ class VehicleSettings:
     @property
     def gcs_failsafe_action(self) -> Mode:
         """The mode the GCS failsafe switches to."""
-        return Mode.LAND if self.fs_gcs_enable in (4, 5) else Mode.RTL
+        if self.fs_gcs_enable in (4, 5):
+            return Mode.LAND
+        return Mode.AUTO_RTL if self.fs_gcs_enable == 6 else Mode.RTL
