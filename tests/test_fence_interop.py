@@ -20,14 +20,14 @@ from autopilot.mission.items.waypoint import Waypoint
 from autopilot.mission.model import Mission
 from autopilot.mission.plan_file import write_plan
 from tests.support.gcs_vehicle import free_udp_port
-from tests.support.interop import HOME, arm_when_ready, mavsdk_or_skip, start_autopilot, stop
+from tests.support.interop import HOME, arm_when_ready, require_mavsdk, start_autopilot, stop
 
 pytestmark = pytest.mark.interop
 
 
 async def test_mavsdk_imports_a_plan_uploads_mission_fence_rally_and_flies_it(tmp_path):
     """MAVSDK's own .plan importer, then mission_raw's three uploads; the fence is on."""
-    mavsdk_or_skip()
+    require_mavsdk()
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync

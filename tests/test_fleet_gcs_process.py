@@ -9,9 +9,9 @@ import sys
 
 import pytest
 
-from tests.support.gcs_vehicle import ROOT, Autopilot, free_udp_port, needs_autopilot
+from tests.support.gcs_vehicle import ROOT, Autopilot, free_udp_port
 
-pytestmark = [needs_autopilot, pytest.mark.timeout(240)]
+pytestmark = pytest.mark.timeout(240)
 
 
 def gcs(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess:

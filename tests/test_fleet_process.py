@@ -291,14 +291,10 @@ def test_two_fleets_on_the_same_ports_the_second_exits_2_naming_the_port(tmp_pat
 
 @pytest.mark.interop
 async def test_mavsdk_finds_each_vehicle_on_its_sdk_port_and_all_on_the_shared_one(tmp_path):
-    import importlib.util
+    from tests.support.interop import require_mavsdk
 
-    if importlib.util.find_spec("mavsdk") is None:
-        pytest.skip("MAVSDK-Python is not installed (pip install -e '.[interop]')")
-    try:
-        from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
-    except ImportError:
-        pytest.skip("needs MAVSDK-Python 4.x (the native binding with mavsdk.asyncio)")
+    require_mavsdk()
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     fleet = Fleet(tmp_path)
     try:
         for i, sysid in enumerate(fleet.sysids):

@@ -32,15 +32,6 @@ from tests.support.gcs_app_pilot import (
 )
 from tests.support.gcs_fake_links import FakeLink
 
-try:
-    import pytest_textual_snapshot  # noqa: F401 - provides the snap_compare fixture
-except ImportError:
-    HAVE_SNAPSHOTS = False
-else:
-    HAVE_SNAPSHOTS = True
-needs_snapshots = pytest.mark.skipif(not HAVE_SNAPSHOTS,
-                                     reason="pytest-textual-snapshot is not installed")
-
 
 @pytest.fixture
 def link() -> FakeLink:
@@ -227,7 +218,6 @@ def _square_flight(link: FakeLink) -> None:
             k += 1
 
 
-@needs_snapshots
 def test_snapshot_main_screen(snap_compare):
     link = FakeLink()
     app = GcsApp(link, MISSIONS)
@@ -263,7 +253,6 @@ def test_snapshot_main_screen(snap_compare):
     assert snap_compare(app, terminal_size=SIZE, run_before=run_before)
 
 
-@needs_snapshots
 def test_snapshot_parameters_screen(snap_compare):
     link = FakeLink()
     link.params.complete = True
@@ -274,7 +263,6 @@ def test_snapshot_parameters_screen(snap_compare):
     assert snap_compare(app, terminal_size=SIZE, press=["p"])
 
 
-@needs_snapshots
 def test_snapshot_start_confirmation(snap_compare):
     link = FakeLink()
     app = GcsApp(link, MISSIONS)

@@ -21,13 +21,11 @@ from tests.support.gcs_app_pilot import (
     text_of,
     wait_until,
 )
-from tests.support.gcs_vehicle import Autopilot, autopilot_available, free_udp_port, needs_autopilot
+from tests.support.gcs_vehicle import Autopilot, free_udp_port
 
 
 @pytest.fixture(scope="module")
 def vehicle_port(tmp_path_factory):
-    if not autopilot_available():
-        pytest.skip("the autopilot vehicle is not built yet")
     port = free_udp_port()
     ap = Autopilot(port, log=tmp_path_factory.mktemp("ap") / "autopilot.log").start()
     yield port
@@ -43,7 +41,6 @@ def real_link(vehicle_port, tmp_path):
 
 
 @pytest.mark.slow
-@needs_autopilot
 async def test_real_vehicle_square_flown_to_completion(real_link):
     app = GcsApp(real_link, MISSIONS)
     try:
@@ -100,7 +97,6 @@ async def _fly_square(app: GcsApp, real_link: VehicleLink) -> None:
 
 
 @pytest.mark.slow
-@needs_autopilot
 async def test_real_vehicle_parameter_change_shows_echo(real_link):
     app = GcsApp(real_link, MISSIONS)
     async with app.run_test(size=SIZE) as pilot:
@@ -136,7 +132,6 @@ async def test_real_vehicle_parameter_change_shows_echo(real_link):
 
 
 @pytest.mark.slow
-@needs_autopilot
 async def test_real_vehicle_lost_and_regained(tmp_path):
     port = free_udp_port()
     ap = Autopilot(port, log=tmp_path / "autopilot.log").start()

@@ -16,7 +16,7 @@ from autopilot.mission.items.land import Land
 from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.items.waypoint import Waypoint
 from gcs.cli.main import main
-from tests.support.gcs_vehicle import ROOT, Autopilot, autopilot_available, free_udp_port
+from tests.support.gcs_vehicle import ROOT, Autopilot, free_udp_port
 
 MISSIONS = ROOT / "missions"
 
@@ -93,8 +93,6 @@ def test_subprocess_error_has_no_traceback(tmp_path):
 
 @pytest.fixture(scope="module")
 def port(tmp_path_factory):
-    if not autopilot_available():
-        pytest.skip("the autopilot vehicle is not built yet")
     p = free_udp_port()
     # ideal sensing: the tracking bounds below are the truth's (0.10 m rms, 0.30 m max, as
     # `autopilot fly` on the paper plant); on estimates the GCS would see the GPS's error
@@ -140,7 +138,6 @@ def test_upload_then_download_round_trip(port, tmp_path):
     assert [type(i) for i in load_any_mission(plan).items] == [Takeoff, Waypoint, Land]
 
 
-@pytest.mark.skipif(not autopilot_available(), reason="the autopilot vehicle is not built yet")
 def test_launcher_stops_the_vehicle_when_the_gcs_exits(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "gcs.cli.launch", "--port", str(free_udp_port()), "--missions",

@@ -122,8 +122,6 @@ def test_fence_and_rally_round_trip_with_the_vehicles_server_over_loss(seed):
     from tests.support.lossy_memory_link import LossyLink, run
 
     server = MissionServer(home=HOME)
-    if not hasattr(server, "stored"):
-        pytest.skip("the vehicle's mission server does not store fences yet")
     link = LossyLink(seed, loss=0.3, dup=0.1)
     fence_items = fence_to_mav_items(FENCE, HOME)
     rally_items = rally_to_mav_items(RALLY_POINTS, HOME)

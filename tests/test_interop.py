@@ -8,7 +8,6 @@ Each test is skipped, with the reason, when its client is not installed
 from __future__ import annotations
 
 import asyncio
-import importlib.util
 import math
 import os
 import queue
@@ -27,13 +26,21 @@ from autopilot.mission.wpl_file import write_wpl
 from autopilot.mission.yaml_file import load_mission
 from gcs.cli.launch import stop as stop_process
 from tests.support.gcs_vehicle import free_udp_port
-from tests.support.interop import HOME, ROOT, arm_when_ready, mavsdk_or_skip, start_autopilot, stop
+from tests.support.interop import (
+    HOME,
+    ROOT,
+    arm_when_ready,
+    require_mavproxy,
+    require_mavsdk,
+    start_autopilot,
+    stop,
+)
 
 pytestmark = pytest.mark.interop
 
 
 async def test_mavsdk_uploads_arms_flies_and_finishes_a_mission():
-    mavsdk_or_skip()
+    require_mavsdk()
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
@@ -125,8 +132,7 @@ class MavProxy:
 
 
 def test_mavproxy_loads_lists_a_wpl_file_sets_a_mode_and_enables_the_fence(tmp_path):
-    if importlib.util.find_spec("MAVProxy") is None:
-        pytest.skip("MAVProxy is not installed (pip install -e '.[interop]')")
+    require_mavproxy()
     os.environ["MAVLINK20"] = "1"
     from pymavlink import mavutil
 

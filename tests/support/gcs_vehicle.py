@@ -2,25 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
 import socket
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 from gcs.cli.launch import stop as stop_process
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def autopilot_available() -> bool:
-    return importlib.util.find_spec("autopilot.cli.run") is not None
-
-
-needs_autopilot = pytest.mark.skipif(not autopilot_available(),
-                                     reason="the autopilot vehicle is not built yet")
 
 
 def free_udp_port() -> int:

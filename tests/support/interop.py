@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import importlib.util
+import os
 import subprocess
 import sys
 import time
@@ -33,14 +34,29 @@ def stop(proc: subprocess.Popen) -> int:
     return proc.returncode
 
 
-def mavsdk_or_skip():
-    """Skip the calling test unless MAVSDK-Python 4.x is installed."""
+def client_missing(why: str) -> None:
+    """A third-party client this test drives is not installed: under CI (``CI=true``, as
+    CI services set it) the test fails, so a broken install cannot pass as skips;
+    elsewhere it is skipped."""
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(f"{why} (CI=true: a missing client fails the run)", pytrace=False)
+    pytest.skip(why)
+
+
+def require_mavsdk() -> None:
+    """MAVSDK-Python 4.x, or ``client_missing``."""
     if importlib.util.find_spec("mavsdk") is None:
-        pytest.skip("MAVSDK-Python is not installed (pip install -e '.[interop]')")
+        client_missing("MAVSDK-Python is not installed (pip install -e '.[interop]')")
     try:
         import mavsdk.asyncio  # noqa: F401  (the 4.x native binding)
     except ImportError:
-        pytest.skip("needs MAVSDK-Python 4.x (the native binding with mavsdk.asyncio)")
+        client_missing("needs MAVSDK-Python 4.x (the native binding with mavsdk.asyncio)")
+
+
+def require_mavproxy() -> None:
+    """MAVProxy, or ``client_missing``."""
+    if importlib.util.find_spec("MAVProxy") is None:
+        client_missing("MAVProxy is not installed (pip install -e '.[interop]')")
 
 
 async def arm_when_ready(action, timeout_s: float = 120.0) -> None:
