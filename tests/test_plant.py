@@ -172,24 +172,38 @@ def test_mixer_scales_roll_and_pitch_by_the_largest_factor_that_fits():
     assert np.all(act[:3] <= cs[C_WMAX] + 1e-9) and np.all(act[:3] >= 0.0)
 
 
+def _rot_x(a: float) -> np.ndarray:
+    c, s_ = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s_], [0.0, s_, c]])
+
+
+def _rot_y(a: float) -> np.ndarray:
+    c, s_ = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s_], [0.0, 1.0, 0.0], [-s_, 0.0, c]])
+
+
 def _paper_eqs_4_to_9(x: np.ndarray, u: np.ndarray, wind: np.ndarray,
                       p: SimParams) -> np.ndarray:
-    """The paper's eqs. 4-9 in NED (z down), written out again in plain Python."""
+    """Eqs. 4-9 derived, not transcribed: Newton-Euler for a rigid body under the paper's
+    assumptions (section 2), in NED.
+
+    Translation: m dv/dt = m g e_z - U1 b_z - drag (v - wind), the thrust U1 along the
+    body's -z axis b_z = Rx(phi) Ry(theta) e_z, the rotation built from elementary
+    matrices: the attitude eqs. 4-6 imply (yaw dropped; docs/design.md section 4).  Rotation:
+    Euler's equations I dw/dt = tau - w x (I w), with the body rates taken equal to the
+    Euler rates (the paper's small-angle assumption) and tau = (U2, U3, U4).  The result
+    must equal the plant's derivative to rounding (a stated tolerance of 1e-12 relative
+    over the RK4 run below)."""
     a, e = p.airframe, p.environment
-    m, ixx, iyy, izz = a.mass_kg, a.ixx_kg_m2, a.iyy_kg_m2, a.izz_kg_m2
+    m = a.mass_kg
+    inertia = np.diag([a.ixx_kg_m2, a.iyy_kg_m2, a.izz_kg_m2])
     phi, th = x[6], x[7]
-    pd, td, sd = x[9], x[10], x[11]
-    drag = e.drag_n_per_m_s
-    return np.array([
-        x[3], x[4], x[5],
-        -math.sin(th) * u[0] / m - drag * (x[3] - wind[0]) / m,
-        math.sin(phi) * math.cos(th) * u[0] / m - drag * (x[4] - wind[1]) / m,
-        a.gravity_m_s2 - math.cos(phi) * math.cos(th) * u[0] / m
-        - drag * (x[5] - wind[2]) / m,
-        pd, td, sd,
-        (iyy - izz) / ixx * sd * td + u[1] / ixx,
-        (izz - ixx) / iyy * sd * pd + u[2] / iyy,
-        (ixx - iyy) / izz * pd * td + u[3] / izz])
+    rates = x[9:12]
+    body_z = _rot_x(phi) @ _rot_y(th) @ np.array([0.0, 0.0, 1.0])
+    accel = (np.array([0.0, 0.0, a.gravity_m_s2]) - u[0] / m * body_z
+             - e.drag_n_per_m_s * (x[3:6] - wind) / m)
+    spin = np.linalg.solve(inertia, u[1:4] - np.cross(rates, inertia @ rates))
+    return np.concatenate((x[3:6], accel, rates, spin))
 
 
 @pytest.mark.parametrize("roll", [0.05, 1.2])  # inside and outside sin_cos's series
