@@ -36,14 +36,19 @@ def test_paper_missions_complete_within_bounds(name, plant, controller):
 
 @pytest.mark.parametrize("name", PAPER)
 @pytest.mark.parametrize("plant", ["paper", "full"])
-@pytest.mark.parametrize("controller", ["pid", "ibsm"])
-def test_paper_missions_complete_in_3_m_s_wind(name, plant, controller):
+@pytest.mark.parametrize("controller", ["pid", "ibsm", "se3"])
+def test_paper_missions_track_in_3_m_s_wind_for_three_gust_seeds(name, plant, controller):
+    """3 m/s from the north-east, gusts 0.9 m/s: every gust seed completes, within 0.25 m
+    rms and 0.5 m max (0.10 and 0.30 in still air, above)."""
     mission = load_mission(MISSIONS / f"{name}.yaml")
     params = SimParams(environment=wind_from_speed(3.0, 45.0))
-    f = Flight(plant=plant, controller=controller, params=params,
-               rng=np.random.default_rng(7))
-    rec = fly_mission(mission, f)
-    assert rec.completed, rec.reason
+    for seed in (0, 1, 2):
+        f = Flight(plant=plant, controller=controller, params=params,
+                   rng=np.random.default_rng(seed))
+        rec = fly_mission(mission, f)
+        m = rec.metrics()
+        assert rec.completed, (seed, rec.reason)
+        assert m["rms_error_m"] <= 0.25 and m["max_error_m"] <= 0.5, (seed, m)
 
 
 def test_step_option_flies_the_raw_setpoints():
