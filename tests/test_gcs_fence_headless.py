@@ -8,6 +8,8 @@ import json
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.mission.interchange import load_any_mission
+from autopilot.mission.yaml_dump import dump_mission
 from gcs.cli import headless
 from gcs.cli.main import main
 from gcs.files.mission_plan import build_plan
@@ -20,9 +22,10 @@ R = mavlink2
 
 
 @pytest.fixture
-def fake_vehicle_link(monkeypatch):
+def fake_vehicle_link(monkeypatch, tmp_path):
     """`gcs` subcommands against a FakeVehicle (on its own clock, stepped by a real link
-    thread) instead of UDP; the mission file reader returns MISSION."""
+    thread) instead of UDP; MISSION written to ``tmp_path / "fenced.yaml"`` as a file
+    the ground station reads."""
     vehicle = FakeVehicle(capabilities=FENCE_AND_RALLY)
     links: list[VehicleLink] = []
 
@@ -34,8 +37,8 @@ def fake_vehicle_link(monkeypatch):
         return link
 
     monkeypatch.setattr(headless, "open_link", open_link)
-    # until the YAML/.plan readers fill Mission.fence and Mission.rally
-    monkeypatch.setattr(headless, "load_any_mission", lambda path: MISSION)
+    (tmp_path / "fenced.yaml").write_text(dump_mission(MISSION))
+    assert load_any_mission(tmp_path / "fenced.yaml") == MISSION   # the file says it all
     yield vehicle
     for link in links:
         link.stop()
