@@ -1,5 +1,5 @@
-"""Helpers for the third-party-client tests (MAVSDK, MAVProxy): the real `autopilot`
-process on loopback ports and its stop, skipping a test when MAVSDK-Python 4.x is not
+"""Helpers for the third-party-client tests (MAVSDK, MAVProxy, DroneKit): the real
+`autopilot` process on loopback ports and its stop, what to do when a client is not
 installed, and arming once the vehicle allows it."""
 
 from __future__ import annotations
@@ -51,6 +51,21 @@ def require_mavsdk() -> None:
         import mavsdk.asyncio  # noqa: F401  (the 4.x native binding)
     except ImportError:
         client_missing("needs MAVSDK-Python 4.x (the native binding with mavsdk.asyncio)")
+
+
+def require_dronekit() -> None:
+    """DroneKit 2.9.2, importable on this Python, or ``client_missing``.
+
+    DroneKit's last release imports ``MutableMapping`` and friends from ``collections``,
+    which Python 3.10 moved to ``collections.abc``: the aliases are put back first."""
+    import collections
+    import collections.abc
+
+    for name in ("MutableMapping", "Mapping", "MutableSet", "Sequence"):
+        if not hasattr(collections, name):
+            setattr(collections, name, getattr(collections.abc, name))
+    if importlib.util.find_spec("dronekit") is None:
+        client_missing("DroneKit is not installed (pip install -e '.[interop]')")
 
 
 def require_mavproxy() -> None:
