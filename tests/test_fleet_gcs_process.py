@@ -22,9 +22,10 @@ def gcs(*args: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess:
 @pytest.fixture
 def fleet(tmp_path):
     port = free_udp_port()
+    # ideal sensing: the tracking bounds below are the truth's (the paper's)
     vehicle = Autopilot(port, speedup=20.0, log=tmp_path / "fleet.log", extra=(
         "--count", "3", "--listen", "udpin:127.0.0.1:0", "--sdk-out", "none",
-        "--sensors", "ideal")).start()  # the truth: the tracking bounds are the paper's
+        "--sensors", "ideal")).start_ready(sysids=(1, 2, 3))
     yield f"udpin:127.0.0.1:{port}"
     vehicle.stop()
 

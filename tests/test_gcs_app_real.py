@@ -27,7 +27,7 @@ from tests.support.gcs_vehicle import Autopilot, free_udp_port
 @pytest.fixture(scope="module")
 def vehicle_port(tmp_path_factory):
     port = free_udp_port()
-    ap = Autopilot(port, log=tmp_path_factory.mktemp("ap") / "autopilot.log").start()
+    ap = Autopilot(port, log=tmp_path_factory.mktemp("ap") / "autopilot.log").start_ready()
     yield port
     ap.stop()
 

@@ -98,7 +98,7 @@ def port(tmp_path_factory):
     # `autopilot fly` on the paper plant); on estimates the GCS would see the GPS's error
     # too (realistic tracking: tests/test_sensed_flight.py)
     ap = Autopilot(p, log=tmp_path_factory.mktemp("ap") / "autopilot.log",
-                   extra=("--sensors", "ideal")).start()
+                   extra=("--sensors", "ideal")).start_ready()
     yield p
     ap.stop()
 

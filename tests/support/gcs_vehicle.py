@@ -5,7 +5,10 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from gcs.cli.launch import stop as stop_process
 
@@ -54,6 +57,36 @@ class Autopilot:
             [sys.executable, "-m", "autopilot.cli", "--speedup", str(self.speedup),
              "--out", f"udpout:127.0.0.1:{self.port}", *self.extra],
             cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        return self
+
+    def start_ready(self, sysids: tuple[int, ...] = (1,), timeout_s: float = 300.0
+                    ) -> Autopilot:
+        """``start``, then wait until every one of ``sysids`` is out of BOOT (its kernels
+        loaded: a cold cache compiles them first) and has sent HOME_POSITION, listening
+        on the port the ground station will use, before anything is timed."""
+        self.start()
+        waiting_boot, waiting_home = set(sysids), set(sysids)
+        parser = mavlink2.MAVLink(None)
+        end = time.monotonic() + timeout_s
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.bind(("127.0.0.1", self.port))
+            sock.settimeout(0.5)
+            while waiting_boot or waiting_home:
+                assert self.proc is not None and self.proc.poll() is None, "autopilot exited"
+                if time.monotonic() > end:
+                    raise AssertionError(f"sysids {sorted(waiting_boot | waiting_home)} not "
+                                         f"ready within {timeout_s} s")
+                try:
+                    data = sock.recv(65536)
+                except TimeoutError:
+                    continue
+                for msg in parser.parse_buffer(data) or []:
+                    src = msg.get_srcSystem()
+                    kind = msg.get_type()
+                    if kind == "HEARTBEAT" and msg.system_status != mavlink2.MAV_STATE_BOOT:
+                        waiting_boot.discard(src)
+                    elif kind == "HOME_POSITION":
+                        waiting_home.discard(src)
         return self
 
     def stop(self) -> None:
