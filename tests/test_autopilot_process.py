@@ -127,12 +127,21 @@ def test_params_list_read_set_persist_and_switch_controller_in_flight(ibsm_in_ca
     mav.param_request_list_send(1, 1)
     seen: dict[int, object] = {}
     count = None
-    end = time.monotonic() + 20
+    end = time.monotonic() + 60
+    quiet_since = time.monotonic()
     while (count is None or len(seen) < count) and time.monotonic() < end:
         m = vehicle.recv(0.5)
         if m is not None and m.get_type() == "PARAM_VALUE":
             count = m.param_count
             seen[m.param_index] = m
+            quiet_since = time.monotonic()
+        elif time.monotonic() - quiet_since > 2.0:   # a stalled list: ask for the gaps,
+            if count is None:                         # as ground stations do
+                mav.param_request_list_send(1, 1)
+            else:
+                for index in sorted(set(range(count)) - set(seen))[:20]:
+                    mav.param_request_read_send(1, 1, b"", index)
+            quiet_since = time.monotonic()
     assert count and sorted(seen) == list(range(count))
     names = {m.param_id: m.param_value for m in seen.values()}
     assert names["CTRL_TYPE"] == 0 and "IBSM_ROLL_LAM" in names and "PID_X_KP" in names

@@ -107,10 +107,30 @@ class Vehicle:
 
     # -- sending --------------------------------------------------------------------
 
+    def resend_until(self, send, kind: str | tuple[str, ...], cond=lambda m: True,
+                     every_s: float = 1.5, timeout_s: float = 30.0):
+        """``send(attempt)`` and wait for a ``kind`` message meeting ``cond``, sending
+        again every ``every_s`` (wall) as a ground station retries a lost request or
+        reply; the message, or AssertionError after ``timeout_s``."""
+        end = time.monotonic() + timeout_s
+        attempt = 0
+        while True:
+            send(attempt)
+            try:
+                return self.wait(kind, min(every_s, max(0.1, end - time.monotonic())), cond)
+            except AssertionError:
+                if time.monotonic() >= end:
+                    raise
+            attempt += 1
+
     def command(self, command: int, *params: float) -> int:
+        """COMMAND_LONG, resent with a rising ``confirmation`` until acknowledged (the
+        vehicle answers a retransmission without executing it twice)."""
         p = list(params) + [0.0] * (7 - len(params))
-        self.conn.mav.command_long_send(1, 1, command, 0, *p)
-        return self.wait("COMMAND_ACK", 5.0, lambda m: m.command == command).result
+        ack = self.resend_until(
+            lambda n: self.conn.mav.command_long_send(1, 1, command, min(n, 255), *p),
+            "COMMAND_ACK", lambda m: m.command == command)
+        return ack.result
 
     def takeoff(self, alt: float) -> None:
         assert self.command(SET_MODE, 1, GUIDED) == 0
@@ -123,7 +143,8 @@ class Vehicle:
         mav = self.conn.mav
         mav.mission_count_send(1, 1, len(items), 0)
         while True:
-            msg = self.wait(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"), 5.0)
+            # the vehicle asks again for an item whose request or reply was lost
+            msg = self.wait(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"), 30.0)
             if msg.get_type() == "MISSION_ACK":
                 return msg.type
             it = items[msg.seq]
@@ -133,19 +154,21 @@ class Vehicle:
 
     def download(self) -> list:
         mav = self.conn.mav
-        mav.mission_request_list_send(1, 1, 0)
-        count = self.wait("MISSION_COUNT", 5.0).count
+        count = self.resend_until(lambda _n: mav.mission_request_list_send(1, 1, 0),
+                                  "MISSION_COUNT").count
         out = []
         for seq in range(count):
-            mav.mission_request_int_send(1, 1, seq, 0)
-            out.append(self.wait("MISSION_ITEM_INT", 5.0, lambda m, s=seq: m.seq == s))
+            out.append(self.resend_until(
+                lambda _n, s=seq: mav.mission_request_int_send(1, 1, s, 0),
+                "MISSION_ITEM_INT", lambda m, s=seq: m.seq == s))
         mav.mission_ack_send(1, 1, 0, 0)
         return out
 
     def param_set(self, name: str, value: float) -> float:
-        self.conn.mav.param_set_send(1, 1, name.encode(), value,
-                                     mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
-        return self.wait("PARAM_VALUE", 5.0, lambda m: m.param_id == name).param_value
+        return self.resend_until(
+            lambda _n: self.conn.mav.param_set_send(1, 1, name.encode(), value,
+                                                    mavutil.mavlink.MAV_PARAM_TYPE_REAL32),
+            "PARAM_VALUE", lambda m: m.param_id == name).param_value
 
     def stderr_text(self) -> str:
         return self.stderr_path.read_text() if self.stderr_path.exists() else ""
