@@ -228,11 +228,15 @@ async def test_one_vehicle_shows_no_vehicle_list():
         async with app.run_test(size=SIZE) as pilot:
             f = app.flight
             await wait_until(pilot, lambda: "CONNECTED" in text_of(f.link_panel), "CONNECTED")
-            await pilot.pause(0.3)
+            await wait_until(pilot, lambda: "1/1" in text_of(f.link_panel), "one vehicle")
             assert not f.fleet_panel.display
-            await press(app, pilot, "A")
-            await pilot.pause(0.2)
-            assert not vehicle.armed  # the fleet keys act only with several vehicles
+            await press(app, pilot, "A")      # the fleet keys act only with several vehicles
+            await press(app, pilot, "d")      # a marker: disarm, sent after anything "A" sent
+            disarm = R.MAV_CMD_COMPONENT_ARM_DISARM
+            await wait_until(pilot, lambda: any(
+                m.command == disarm and m.param1 == 0 for m in vehicle.commands), "disarm")
+            assert not any(m.command == disarm and m.param1 == 1 for m in vehicle.commands)
+            assert not vehicle.armed
     finally:
         fleet.stop()
 
