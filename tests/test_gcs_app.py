@@ -197,6 +197,13 @@ def test_item_states_map_vehicle_seqs_to_file_items():
     assert item_states(plan, after) == {0: "✓", 1: "✓", 2: "▶"}
     assert item_states(plan, connected(mission_seq=0)) == {}
     assert item_states(None, flying) == {}
+    # landed and disarmed, the land's MISSION_ITEM_REACHED lost: MISSION_CURRENT says done
+    done = connected(armed=False, mission_seq=4, reached=frozenset({0, 1, 2}),
+                     mission_state=5)            # MISSION_STATE_COMPLETE
+    assert item_states(plan, done) == {0: "✓", 1: "✓", 2: "✓"}
+    lost = connected(armed=False, mission_seq=4, reached=frozenset({0, 1, 2}),
+                     mission_state=3)            # ACTIVE: not everything is known reached
+    assert item_states(plan, lost) == {0: "✓", 1: "✓"}
 
 
 # ---- snapshots (pytest-textual-snapshot) ----------------------------------------------

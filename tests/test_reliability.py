@@ -165,7 +165,10 @@ def test_square_mission_flies_to_completion_through_20_percent_loss(tmp_path):
     """
     square = load_mission(ROOT / "missions" / "square.yaml")
     with LossyRelay(seed=11, impairment=Impairment(0.2, 0.1, 0.01)) as relay:
-        ap = Autopilot(relay.b_port, 20.0, tmp_path / "autopilot.log").start()
+        # ideal sensing: where it landed is judged from telemetry, which is the truth
+        # only then (on estimates it carries the GPS's decimetres)
+        ap = Autopilot(relay.b_port, 20.0, tmp_path / "autopilot.log",
+                       extra=("--sensors", "ideal")).start()
         link = VehicleLink(f"udpout:127.0.0.1:{relay.a_port}")
         seen: set[tuple[str, bool]] = set()
         link.subscribe(lambda ev: seen.add((ev.snapshot.mode, ev.snapshot.armed))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from pymavlink.dialects.v20.ardupilotmega import MISSION_STATE_COMPLETE
 from textual.app import ComposeResult
 from textual.containers import Vertical
 from textual.message import Message
@@ -74,7 +75,9 @@ def fence_line(mission: Mission | None) -> str:
 
 
 def item_states(plan: UploadPlan | None, snap: Snapshot) -> dict[int, str]:
-    """File item index -> '▶' (being flown) or '✓' (reached) for the plan's mission."""
+    """File item index -> '▶' (being flown) or '✓' (reached) for the plan's mission: reached
+    when the vehicle said so (MISSION_ITEM_REACHED), has gone past it (MISSION_CURRENT) or
+    reports the mission complete (MISSION_CURRENT.mission_state)."""
     if plan is None or snap.mission_seq is None:
         return {}
     last_seq: dict[int, int] = {}
@@ -83,9 +86,10 @@ def item_states(plan: UploadPlan | None, snap: Snapshot) -> dict[int, str]:
             last_seq[index] = seq
     current = plan.file_index(snap.mission_seq)
     flying = snap.armed or bool(snap.reached)
-    states = {}
+    complete = snap.mission_state == MISSION_STATE_COMPLETE  # every item, whichever
+    states = {}                                              # MISSION_ITEM_REACHED was lost
     for index, seq in last_seq.items():
-        if seq in snap.reached or (flying and snap.mission_seq > seq):
+        if complete or seq in snap.reached or (flying and snap.mission_seq > seq):
             states[index] = "✓"
     if snap.armed and current is not None and current not in states:
         states[current] = "▶"
