@@ -27,8 +27,8 @@ _WARMUP: list[subprocess.Popen] = []
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
-    if os.environ.get("TRICOPTER_NO_WARMUP") == "1":
-        return
+    if os.environ.get("TRICOPTER_NO_WARMUP") == "1" or hasattr(session.config, "workerinput"):
+        return  # (a pytest-xdist worker: the controller started the one warm-up)
     _WARMUP.append(subprocess.Popen(
         [sys.executable, "-m", "autopilot.flight.warmup", "--reverse", "--kind", "run",
          "--kind", "batch", "--kind", "sensed"],

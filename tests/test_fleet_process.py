@@ -234,10 +234,14 @@ def test_three_vehicles_fly_different_missions_at_once_each_addressed_by_sysid(f
     for s in fleet.sysids:
         assert fleet.reached[s] == list(range(len(items[s])))
         assert "Landed, disarmed" in fleet.texts[s]
-        pos = fleet.wait(s, "LOCAL_POSITION_NED")
         n, e, _alt = MISSIONS[s][-1]
-        assert math.dist((pos.x, pos.y), (n, e)) < 0.3 and abs(pos.z) < 0.05, (s, pos)
-        print(f"sysid {s}: reached {fleet.reached[s]}, landed at {pos.x:.2f}, {pos.y:.2f}")
+        sim = fleet.wait(s, "SIMSTATE")   # the truth: where it landed, about its own home
+        true_n, true_e = global_to_local(sim.lat / 1e7, sim.lng / 1e7, HOME)
+        true_e -= (s - 1) * SPACING_M
+        assert math.dist((true_n, true_e), (n, e)) < 0.3, (s, true_n, true_e)
+        pos = fleet.wait(s, "LOCAL_POSITION_NED")   # the estimate: near the truth
+        assert math.dist((pos.x, pos.y), (true_n, true_e)) < 1.0 and abs(pos.z) < 0.5, pos
+        print(f"sysid {s}: reached {fleet.reached[s]}, landed at {true_n:.2f}, {true_e:.2f}")
 
 
 def test_a_parameter_set_on_one_vehicle_is_saved_in_its_section_only(fleet):
