@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from autopilot.flight import warmup
+from autopilot.mission.geo import global_to_local
 from tests.support.autopilot_process import (
     ARM,
     AUTO,
@@ -43,8 +44,10 @@ def test_heartbeat_identity_and_start_line(vehicle):
     assert hb.get_srcSystem() == 1 and hb.get_srcComponent() == 1
     line = vehicle.proc.stdout.readline()
     assert line.startswith("autopilot:") and f"udpout:127.0.0.1:{vehicle.port}" in line
-    gp = vehicle.wait("GLOBAL_POSITION_INT")
-    assert gp.lat == round(HOME.lat_deg * 1e7) and gp.alt == 488000
+    home = vehicle.wait("HOME_POSITION")
+    assert home.latitude == round(HOME.lat_deg * 1e7) and home.altitude == 488000
+    gp = vehicle.wait("GLOBAL_POSITION_INT")   # the estimate (realistic sensing): near home
+    assert abs(gp.lat - home.latitude) < 2e-5 * 1e7 and abs(gp.alt - 488000) < 1000
 
 
 def test_mission_upload_download_fly_land_disarm(vehicle):
@@ -64,8 +67,11 @@ def test_mission_upload_download_fly_land_disarm(vehicle):
     vehicle.wait("HEARTBEAT", 120.0,
                  lambda m: not m.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
     assert vehicle.reached == list(range(len(items)))
-    pos = vehicle.wait("LOCAL_POSITION_NED")
-    assert math.hypot(pos.x, pos.y) < 0.3 and abs(pos.z) < 0.05  # last waypoint (0, 0)
+    sim = vehicle.wait("SIMSTATE")   # the truth: landed at the last waypoint (0, 0)
+    north, east = global_to_local(sim.lat / 1e7, sim.lng / 1e7, HOME)
+    assert math.hypot(north, east) < 0.3, (north, east)
+    pos = vehicle.wait("LOCAL_POSITION_NED")   # the estimate: near the truth, on the ground
+    assert math.hypot(pos.x - north, pos.y - east) < 1.0 and abs(pos.z) < 0.5, pos
     cur = vehicle.wait("MISSION_CURRENT")
     assert cur.mission_state == mavutil.mavlink.MISSION_STATE_COMPLETE
     assert "Landed, disarmed" in vehicle.texts
