@@ -13,45 +13,20 @@ from autopilot.mission.items.land import Land
 from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.model import Home, Mission
 from gcs.files.mission_plan import build_plan
-from gcs.link.events import LogEvent, TransferEvent
-from gcs.link.vehicle_link import VehicleLink
-from tests.support.gcs_fake_links import FakeTransport
-from tests.support.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
+from gcs.link.events import TransferEvent
+from tests.support.gcs_fakes import FENCE_AND_RALLY
 from tests.support.gcs_fenced_mission import FENCE, MISSION, RALLY_POINTS, key
+from tests.support.gcs_link_rig import Rig as LinkRig
 
 R = mavlink2
 
 
-class Rig:
-    """A link and a FakeVehicle on one fake clock."""
+class Rig(LinkRig):
+    """The link rig (``tests.support.gcs_link_rig``), 0.2 s in, and what the GCS sent."""
 
     def __init__(self, **vehicle_kw) -> None:
-        self.vehicle = FakeVehicle(**vehicle_kw)
-        self.transport = FakeTransport(self.vehicle)
-        self.now = 0.0
-        self.link = VehicleLink(transport=self.transport, clock=lambda: self.now,
-                                wall_clock=lambda: 1.7e9 + self.now)
-        self.events: list = []
-        self.link.subscribe(self.events.append)
+        super().__init__(**vehicle_kw)
         self.run(0.2)
-
-    def run(self, seconds: float, dt: float = 0.01) -> None:
-        end = self.now + seconds
-        while self.now < end - 1e-9:
-            self.now = round(self.now + dt, 9)
-            self.transport.now = self.now
-            self.vehicle.step(self.now)
-            self.link.step()
-
-    def until(self, predicate, limit_s: float = 20.0) -> None:
-        """Run (fake time) until ``predicate()``; fail after ``limit_s`` of it."""
-        end = self.now + limit_s
-        while not predicate():
-            assert self.now < end, "never happened"
-            self.run(0.01)
-
-    def logs(self) -> list[tuple[str, str]]:
-        return [(e.level, e.text) for e in self.events if isinstance(e, LogEvent)]
 
     def counts_sent(self) -> list[int]:
         """mission_type of every MISSION_COUNT the GCS sent."""
@@ -72,7 +47,7 @@ def test_upload_sends_mission_then_fence_then_rally_and_download_reads_them_back
     assert h.counts == {"mission": len(build_plan(MISSION).items), "fence": 9, "rally": 2}
     assert h.notes == []
     assert ("info", f"mission upload: done ({h.progress[1]} items; fence 9 items; "
-                    "rally 2 points)") in r.logs()
+                    "rally 2 points)") in r.logs_with_levels()
     kinds = {e.kind for e in r.events if isinstance(e, TransferEvent)}
     assert {"upload", "fence upload", "rally upload"} <= kinds
 
@@ -106,7 +81,7 @@ def test_vehicle_without_the_capability_gets_the_mission_only():
                           "MAV_PROTOCOL_CAPABILITY_MISSION_FENCE in its AUTOPILOT_VERSION): "
                           "uploaded the mission only")
     assert "rally points" in h.notes[1] and "MISSION_RALLY" in h.notes[1]
-    assert ("warning", f"mission upload: {h.notes[0]}") in r.logs()
+    assert ("warning", f"mission upload: {h.notes[0]}") in r.logs_with_levels()
     asked = [c for c in r.vehicle.commands if c.command == R.MAV_CMD_REQUEST_MESSAGE]
     assert [int(c.param1) for c in asked] == [R.MAVLINK_MSG_ID_AUTOPILOT_VERSION]
     assert r.link.capabilities == R.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -167,7 +142,7 @@ def test_refused_fence_is_an_error_but_the_mission_stays_uploaded():
                        "itself was uploaded)")
     assert r.link.plan is not None and r.vehicle.missions.items  # the mission went
     assert r.vehicle.fence.items == () and r.counts_sent() == [0, 1]  # no rally after it
-    assert ("error", f"mission upload: {h.error}") in r.logs()
+    assert ("error", f"mission upload: {h.error}") in r.logs_with_levels()
     again = r.link.download()  # and the link is free again
     r.until(lambda: again.done)
     assert again.ok

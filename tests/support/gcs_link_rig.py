@@ -33,5 +33,15 @@ class Rig:
             self.vehicle.step(self.now)
             self.link.step()
 
+    def until(self, predicate, limit_s: float = 20.0) -> None:
+        """Run (fake time) until ``predicate()``; fail after ``limit_s`` of it."""
+        end = self.now + limit_s
+        while not predicate():
+            assert self.now < end, "never happened"
+            self.run(0.01)
+
     def logs(self) -> list[str]:
         return [e.text for e in self.events if isinstance(e, LogEvent)]
+
+    def logs_with_levels(self) -> list[tuple[str, str]]:
+        return [(e.level, e.text) for e in self.events if isinstance(e, LogEvent)]
