@@ -9,17 +9,15 @@ import numpy as np
 import pytest
 
 from autopilot.control.gains import Gains, default_gains
-from autopilot.metrics.itae import itae_per_channel
 from autopilot.tuning.step_tests import (
     StepSettings,
     experiment_costs,
     experiment_costs_flown,
     experiment_per_channel,
-    fly_step,
     make_experiment,
-    step_errors,
 )
 from sim.sensor_params import SensorParams
+from tests.support.logged_itae import logged_itae_per_channel
 
 pytestmark = pytest.mark.timeout(600)  # a cold kernel cache compiles the sensed kernels
 STEPS = StepSettings(duration_s=4.0)
@@ -30,10 +28,7 @@ def test_a_sensed_row_costs_the_itae_of_the_logged_sensed_flight(stage):
     exp = make_experiment(stage, "pid", "full", steps=STEPS, sensors=SensorParams(),
                           sensor_seed=4)
     gains = default_gains("pid")
-    t, log = fly_step(exp, gains)
-    assert len(t) == exp.periods
-    err = step_errors(exp, log)
-    per_py = itae_per_channel(np.concatenate(([0.0], t)), np.vstack((np.zeros(6), err)))
+    per_py = logged_itae_per_channel(exp, gains)
     cost, per_kernel = experiment_per_channel(exp, gains)
     np.testing.assert_allclose(per_kernel, per_py, rtol=1e-9, atol=1e-12)
     assert cost == pytest.approx(float(exp.weights @ per_py), rel=1e-9)

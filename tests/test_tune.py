@@ -15,7 +15,6 @@ from autopilot.control import registry
 from autopilot.control.gains import Gains, GainsFileError, default_gains, load_gains_file
 from autopilot.flight.flight import Flight
 from autopilot.flight.fly import fly_mission
-from autopilot.metrics.itae import itae_per_channel
 from autopilot.mission.yaml_file import load_mission
 from autopilot.tuning.bounds import default_bounds, stage_bounds
 from autopilot.tuning.objective import stage_cost_fn
@@ -26,12 +25,11 @@ from autopilot.tuning.step_tests import (
     experiment_costs,
     experiment_costs_flown,
     experiment_per_channel,
-    fly_step,
     make_experiment,
     stage_indices,
-    step_errors,
 )
 from autopilot.tuning.tune import TuneSettings, hand_gains, tune
+from tests.support.logged_itae import logged_itae_per_channel
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 SHORT = PsoSettings(swarm_size=10, max_iterations=20)
@@ -113,11 +111,7 @@ def test_same_seed_same_result_other_seed_differs():
 def test_kernel_itae_matches_itae_py_on_logged_run(plant, ctrl, stage):
     exp = make_experiment(stage, ctrl, plant)
     gains = default_gains(ctrl)
-    t, log = fly_step(exp, gains)
-    assert len(t) == exp.periods
-    err = step_errors(exp, log)
-    # the kernel's grid: t = 0 (state before the first step, weight 0), then dt, 2 dt, ...
-    per_py = itae_per_channel(np.concatenate(([0.0], t)), np.vstack((np.zeros(6), err)))
+    per_py = logged_itae_per_channel(exp, gains)
     cost, per_kernel = experiment_per_channel(exp, gains)
     np.testing.assert_allclose(per_kernel, per_py, rtol=1e-9, atol=1e-12)
     assert cost == pytest.approx(float(exp.weights @ per_py), rel=1e-9)
