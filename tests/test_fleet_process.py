@@ -31,6 +31,7 @@ from autopilot.mission.items.takeoff import Takeoff  # noqa: E402
 from autopilot.mission.items.waypoint import Waypoint  # noqa: E402
 from autopilot.mission.model import Home, Mission  # noqa: E402
 from gcs.cli.launch import stop as stop_process  # noqa: E402
+from tests.support.autopilot_process import resend_until  # noqa: E402
 from tests.support.gcs_vehicle import free_port_range, free_udp_port  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -124,21 +125,18 @@ class Fleet:
 
     def command(self, sysid: int, command: int, *params: float) -> int:
         p = list(params) + [0.0] * (7 - len(params))
-        for _ in range(3):  # a lost datagram: resend, as a ground station does
-            self.conn.mav.command_long_send(sysid, 1, command, 0, *p)
-            try:
-                return self.wait(sysid, "COMMAND_ACK", 3.0,
-                                 lambda m: m.command == command).result
-            except AssertionError:
-                continue
-        raise AssertionError(f"no COMMAND_ACK {command} from sysid {sysid}")
+        ack = resend_until(  # a lost datagram: resend, as a ground station does
+            lambda n: self.conn.mav.command_long_send(sysid, 1, command, min(n, 255), *p),
+            lambda t: self.wait(sysid, "COMMAND_ACK", t, lambda m: m.command == command))
+        return ack.result
 
     def upload(self, sysid: int, items) -> int:
         mav = self.conn.mav
         mav.mission_count_send(sysid, 1, len(items), 0)
         while True:
+            # the vehicle asks again for an item whose request or reply was lost
             msg = self.wait(sysid, ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"),
-                            5.0, lambda m: m.target_system == 255)
+                            30.0, lambda m: m.target_system == 255)
             if msg.get_type() == "MISSION_ACK":
                 return msg.type
             it = items[msg.seq]

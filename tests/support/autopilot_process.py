@@ -107,21 +107,9 @@ class Vehicle:
 
     # -- sending --------------------------------------------------------------------
 
-    def resend_until(self, send, kind: str | tuple[str, ...], cond=lambda m: True,
-                     every_s: float = 1.5, timeout_s: float = 30.0):
-        """``send(attempt)`` and wait for a ``kind`` message meeting ``cond``, sending
-        again every ``every_s`` (wall) as a ground station retries a lost request or
-        reply; the message, or AssertionError after ``timeout_s``."""
-        end = time.monotonic() + timeout_s
-        attempt = 0
-        while True:
-            send(attempt)
-            try:
-                return self.wait(kind, min(every_s, max(0.1, end - time.monotonic())), cond)
-            except AssertionError:
-                if time.monotonic() >= end:
-                    raise
-            attempt += 1
+    def resend_until(self, send, kind: str | tuple[str, ...], cond=lambda m: True):
+        """``resend_until`` for a ``kind`` message meeting ``cond`` from this vehicle."""
+        return resend_until(send, lambda t: self.wait(kind, t, cond))
 
     def command(self, command: int, *params: float) -> int:
         """COMMAND_LONG, resent with a rising ``confirmation`` until acknowledged (the
@@ -177,6 +165,22 @@ class Vehicle:
         stop_process(self.proc, 10.0)
         self.conn.close()
         return self.proc.returncode
+
+
+def resend_until(send, wait, every_s: float = 1.5, timeout_s: float = 30.0):
+    """``send(attempt)``, then ``wait(seconds)`` for the reply (AssertionError if none),
+    sending again every ``every_s`` (wall) as a ground station retries a lost request or
+    reply; the reply, or AssertionError after ``timeout_s``."""
+    end = time.monotonic() + timeout_s
+    attempt = 0
+    while True:
+        send(attempt)
+        try:
+            return wait(min(every_s, max(0.1, end - time.monotonic())))
+        except AssertionError:
+            if time.monotonic() >= end:
+                raise
+        attempt += 1
 
 
 def square_items() -> list[MavItem]:
