@@ -1,7 +1,8 @@
-"""VehicleLink against a scripted vehicle (fake transport, fake time): heartbeats, the
-vehicle tracked, a lost link, packet loss, commands, the .tlog and listeners. Its
-parameters and controller, missions and mission start: tests/test_gcs_link_params.py,
-test_gcs_link_missions.py, test_gcs_link_start.py."""
+"""VehicleLink against the real vehicle in-process (tests.support.gcs_link_rig.VehicleRig:
+the autopilot's Vehicle behind its VehicleProtocol, ideal sensing, on fake time):
+heartbeats, the vehicle tracked, a lost link, packet loss, commands, the .tlog and
+listeners. Its parameters and controller, missions and mission start:
+tests/test_gcs_link_params.py, test_gcs_link_missions.py, test_gcs_link_start.py."""
 
 from __future__ import annotations
 
@@ -9,18 +10,20 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.mission.interchange import load_any_mission
+from autopilot.vehicle.modes import Mode
+from gcs.files.mission_plan import build_plan
 from gcs.files.tlog import read_tlog
 from gcs.link.events import SnapshotEvent
-from tests.support.gcs_fakes import MODES
-from tests.support.gcs_link_rig import Rig
+from tests.support.gcs_link_rig import MISSIONS, VehicleRig
 
 R = mavlink2
 
 
 @pytest.fixture
-def rig(tmp_path) -> Rig:
-    r = Rig(tmp_path)
-    r.run(0.2)
+def rig(tmp_path) -> VehicleRig:
+    r = VehicleRig(tmp_path)
+    r.connect()
     return r
 
 
@@ -28,13 +31,15 @@ def test_gcs_heartbeat_at_1hz_and_vehicle_tracked(rig):
     hb = [m for m in rig.transport.sent if m.get_type() == "HEARTBEAT"]
     assert hb and (hb[0].type, hb[0].autopilot) == (R.MAV_TYPE_GCS, R.MAV_AUTOPILOT_INVALID)
     before = len(hb)
-    rig.run(3.0)
+    rig.run(6.0)
     hb = [m for m in rig.transport.sent if m.get_type() == "HEARTBEAT"]
-    assert len(hb) - before == 3
+    assert len(hb) - before == 6
     snap = rig.link.fresh_snapshot()
     assert snap.connected and (snap.sysid, snap.compid) == (1, 1)
     assert snap.mode == "STABILIZE" and not snap.armed
-    assert snap.msg_rate_hz == pytest.approx(21.0, abs=2.0)  # 20 Hz position + 1 Hz heartbeat
+    window = rig.link.state.window_s  # the rate is counted over the link's last window
+    heard = sum(rig.now - t < window for t, _m in rig.transport.heard)
+    assert snap.msg_rate_hz == pytest.approx(heard / window, rel=0.05)
     assert snap.loss_pct == 0.0
     assert any("link up" in t for t in rig.logs())
     assert any(isinstance(e, SnapshotEvent) for e in rig.events)
@@ -42,7 +47,7 @@ def test_gcs_heartbeat_at_1hz_and_vehicle_tracked(rig):
 
 def test_heartbeat_is_1hz_of_wall_time_at_any_speedup(tmp_path):
     """Like QGroundControl and MAVProxy: the vehicle counts link timeouts in wall time."""
-    r = Rig(tmp_path, speedup=20.0)
+    r = VehicleRig(tmp_path, speedup=20.0)
     r.run(2.0)
     before = sum(m.get_type() == "HEARTBEAT" for m in r.transport.sent)
     r.run(3.0)
@@ -51,59 +56,69 @@ def test_heartbeat_is_1hz_of_wall_time_at_any_speedup(tmp_path):
     assert after - before == 3
 
 
+def _last_heartbeat_s(rig: VehicleRig) -> float:
+    """GCS time (s) the link was last handed a vehicle heartbeat."""
+    return max(t for t, m in rig.transport.heard if m.get_type() == "HEARTBEAT")
+
+
 def test_lost_link_is_reported_and_recovers(rig):
     rig.run(1.0)
-    rig.vehicle.alive = False  # last heartbeat at 1.01 s
-    rig.run(1.7)
-    assert rig.link.fresh_snapshot().connected
-    rig.run(0.3)
+    rig.transport.up = False  # the vehicle runs on, nothing gets through
+    last = _last_heartbeat_s(rig)
+    rig.until(lambda: not rig.link.fresh_snapshot().connected)
+    timeout = rig.link.state.heartbeat_timeout_s  # 2 s
+    assert rig.now - last == pytest.approx(timeout, abs=0.0105)  # lost when it runs out
     snap = rig.link.fresh_snapshot()
-    assert not snap.connected and snap.heartbeat_age_s > 2.0
+    assert not snap.connected and snap.heartbeat_age_s > timeout
     assert any("link lost" in t for t in rig.logs())
-    rig.vehicle.alive = True
-    rig.vehicle._next_hb = 0.0
-    rig.run(0.1)
-    assert rig.link.fresh_snapshot().connected
+    rig.transport.up = True
+    rig.until(lambda: rig.link.fresh_snapshot().connected, limit_s=1.1)  # next heartbeat
     assert [t for t in rig.logs() if "link up" in t][-1] == "link up: vehicle 1/1"
 
 
 def test_packet_loss_from_sequence_gaps(tmp_path):
-    r = Rig(tmp_path, drop_every=4)
+    r = VehicleRig(tmp_path)
+    r.transport.drop_every = 4
     r.run(6.0)
     snap = r.link.fresh_snapshot()
     assert snap.loss_pct == pytest.approx(25.0, abs=3.0)
 
 
 def test_command_accepted_refused_and_unanswered(rig):
-    h = rig.link.arm()
-    rig.run(0.05)
-    assert h.accepted and rig.vehicle.armed and h.message == "arm: accepted"
-    rig.vehicle.refuse[R.MAV_CMD_NAV_TAKEOFF] = R.MAV_RESULT_DENIED
+    """The real vehicle refuses a takeoff while disarmed (DENIED, and says why); a
+    command whose every COMMAND_ACK is lost on the wire goes unanswered."""
     h = rig.link.takeoff(4.0)
-    rig.run(0.05)
-    assert h.done and not h.accepted and h.message == "takeoff: refused (DENIED)"
-    assert rig.vehicle.custom_mode == MODES["GUIDED"]
-    assert any("PreArm: test refusal" in t for t in rig.logs())
+    rig.until(lambda: h.done)
+    assert not h.accepted and h.message == "takeoff: refused (DENIED)"
+    assert rig.ap.mode == Mode.GUIDED  # GUIDED first, as ArduCopter needs
+    rig.until(lambda: "vehicle: Takeoff: not armed" in rig.logs())
     takeoff = [c for c in rig.vehicle.commands if c.command == R.MAV_CMD_NAV_TAKEOFF][-1]
     assert takeoff.param7 == 4.0
-    rig.vehicle.silent.add(R.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    h = rig.link.arm()
+    rig.until(lambda: h.done)
+    assert h.accepted and rig.ap.armed and h.message == "arm: accepted"
+    rig.transport.drops.append(lambda m: m.get_type() == "COMMAND_ACK"
+                               and m.command == R.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    start = rig.now
     h = rig.link.rtl()
-    rig.run(4.5)  # 10 attempts 0.5 s apart (the retry policy of gcs.protocol.command_client)
-    assert not h.done
-    rig.run(1.0)
-    assert h.done and "no answer" in h.message and "(10 tries)" in h.message
+    rig.until(lambda: h.done)
+    assert rig.now - start > 4.5  # 10 attempts 0.5 s apart (gcs.protocol.command_client)
+    assert "no answer" in h.message and "(10 tries)" in h.message
     tries = [c.confirmation for c in rig.vehicle.commands
              if c.command == R.MAV_CMD_NAV_RETURN_TO_LAUNCH]
     assert tries == list(range(10))
 
 
 def test_set_mode_by_name_and_hold(rig):
-    rig.link.set_mode("auto")
-    rig.run(0.05)
-    assert rig.vehicle.custom_mode == 3
+    """AUTO by name (the real vehicle enters AUTO only with a mission), then hold."""
+    up = rig.link.upload(build_plan(load_any_mission(f"{MISSIONS}/square.yaml")))
+    rig.until(lambda: up.done)
+    h = rig.link.set_mode("auto")
+    rig.until(lambda: h.done)
+    assert h.accepted and rig.ap.mode == 3
     rig.link.hold()
-    rig.run(1.1)
-    assert rig.vehicle.custom_mode == 5 and rig.link.fresh_snapshot().mode == "LOITER"
+    rig.until(lambda: rig.link.fresh_snapshot().mode == "LOITER")  # by its heartbeat
+    assert rig.ap.mode == 5
 
 
 def test_link_up_asks_the_vehicle_for_its_banner(rig):
@@ -113,7 +128,8 @@ def test_link_up_asks_the_vehicle_for_its_banner(rig):
 
 
 def test_tlog_both_directions_readable_by_pymavlink(rig):
-    rig.link.arm()
+    h = rig.link.arm()
+    rig.until(lambda: h.done)
     rig.run(0.5)
     path = rig.link.tlog_path
     rig.link.stop()

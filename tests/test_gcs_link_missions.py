@@ -1,6 +1,7 @@
-"""VehicleLink's missions against a scripted vehicle: upload, download and clear, the plan
+"""VehicleLink's missions against the real vehicle in-process (tests.support.
+gcs_link_rig.VehicleRig, ideal sensing, fake time): upload, download and clear, the plan
 forgotten when the vehicle restarts, one transfer at a time, a download without the
-vehicle's home, and the guided legs (Lissajous curves) the GCS streams."""
+vehicle's home, and the guided legs (Lissajous curves) the GCS streams as it flies."""
 
 from __future__ import annotations
 
@@ -12,84 +13,99 @@ from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.items.lissajous import Lissajous
 from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.items.waypoint import Waypoint
-from autopilot.mission.model import Mission
+from autopilot.mission.model import Home, Mission
+from autopilot.vehicle.mission import MissionState
+from autopilot.vehicle.modes import Mode
 from gcs.files.mission_plan import build_plan, planned_path
 from gcs.link.events import PlanEvent, TransferEvent
-from tests.support.gcs_fakes import MODES
-from tests.support.gcs_link_rig import MISSIONS, Rig
+from gcs.link.transfer_stages import HOME_WAIT_S
+from tests.support.gcs_link_rig import MISSIONS, VehicleRig, on_ground
 
 R = mavlink2
 
 
 @pytest.fixture
-def rig(tmp_path) -> Rig:
-    r = Rig(tmp_path)
-    r.run(0.2)
+def rig(tmp_path) -> VehicleRig:
+    r = VehicleRig(tmp_path)
+    r.connect()
     return r
 
 
+def _square():
+    return load_any_mission(f"{MISSIONS}/square.yaml")
+
+
 def test_upload_download_and_clear(rig):
-    mission = load_any_mission(f"{MISSIONS}/square.yaml")
+    mission = _square()
     plan = build_plan(mission)
     h = rig.link.upload(plan)
-    rig.run(0.1)
+    rig.until(lambda: h.done)
     assert h.ok and rig.link.plan is plan
+
     def key(it):
         return (it.seq, it.command, it.frame, it.x, it.y, it.z, np.float32(it.param1))
 
-    assert list(map(key, rig.vehicle.missions.items)) == list(map(key, plan.items))
+    stored = rig.vehicle.proto.missions.items
+    assert list(map(key, stored)) == list(map(key, plan.items))
     progress = [e for e in rig.events if isinstance(e, TransferEvent)]
     assert progress[-1].finished and progress[-1].done == progress[-1].total == len(plan.items)
     assert any(isinstance(e, PlanEvent) and e.plan is plan for e in rig.events)
     d = rig.link.download()
-    rig.run(0.1)
+    rig.until(lambda: d.done)
     assert d.ok and d.mission.items == mission.items
     assert rig.link.plan is plan  # same items: the known plan (with its guided legs) stays
     c = rig.link.clear_mission()
-    rig.run(0.1)
-    assert c.ok and rig.vehicle.missions.items == () and rig.link.plan is None
+    rig.until(lambda: c.done)
+    assert c.ok and rig.vehicle.proto.missions.items == () and rig.link.plan is None
+    assert rig.ap.plan is None
 
 
 def test_vehicle_restart_forgets_the_plan(rig):
-    rig.link.upload(build_plan(load_any_mission(f"{MISSIONS}/square.yaml")))
+    h = rig.link.upload(build_plan(_square()))
     rig.run(3.0)
-    assert rig.link.plan is not None
-    rig.vehicle.t0 = rig.now  # the vehicle's clock starts again
-    rig.vehicle._next_pos = 0.0
-    rig.run(0.1)
-    assert rig.link.plan is None and any("vehicle restarted" in t for t in rig.logs())
+    assert h.ok and rig.link.plan is not None
+    rig.restart()  # a new vehicle process: its clock starts again, nothing stored
+    rig.until(lambda: rig.link.plan is None)
+    assert any("vehicle restarted" in t for t in rig.logs())
     assert any(isinstance(e, PlanEvent) and e.plan is None for e in rig.events)
 
 
 def test_transfer_without_vehicle_or_while_busy(tmp_path):
-    r = Rig(tmp_path)
+    r = VehicleRig(tmp_path)
     h = r.link.download()
     assert h.done and h.error == "no vehicle connected"
-    r.run(0.2)
+    r.connect()
     first = r.link.download()
     second = r.link.download()
     assert second.error == "another mission transfer is in progress"
-    r.run(0.1)
+    r.until(lambda: first.done)
     assert first.ok
 
 
+def _no_home(msg) -> bool:
+    return msg.get_type() == "HOME_POSITION"
+
+
 def test_download_without_a_home_position_is_an_error(tmp_path):
-    r = Rig(tmp_path, home=None)  # the vehicle never tells its home
-    r.run(0.2)
-    r.link.upload(build_plan(load_any_mission(f"{MISSIONS}/square.yaml")))
-    r.run(0.1)
+    """The vehicle's every HOME_POSITION is lost on the wire (the real vehicle streams
+    it and answers MAV_CMD_GET_HOME_POSITION with it), then they get through."""
+    r = VehicleRig(tmp_path, ap=on_ground(Home(46.0, 7.0, 500.0)))
+    r.transport.drops.append(_no_home)
+    r.connect()
+    up = r.link.upload(build_plan(_square()))
+    r.until(lambda: up.done)
+    asked = r.now
     d = r.link.download()
-    r.run(1.0)
-    assert not d.done  # items in, waiting for HOME_POSITION
-    r.run(2.5)
-    assert d.done and not d.ok and d.mission is None
+    r.until(lambda: d.done, limit_s=HOME_WAIT_S + 1.0)
+    assert r.now - asked >= HOME_WAIT_S  # the items in, it waited for HOME_POSITION
+    assert not d.ok and d.mission is None
     assert "home position is unknown" in d.error and "HOME_POSITION" in d.error
     assert any(c.command == R.MAV_CMD_GET_HOME_POSITION for c in r.vehicle.commands)
     assert any("mission download: the vehicle's home position is unknown" in t
                for t in r.logs())
-    r.vehicle.home = (46.0, 7.0, 500.0)  # now it answers: the download places the mission
+    r.transport.drops.remove(_no_home)  # now it gets through: the download places the mission
     d = r.link.download()
-    r.run(0.2)
+    r.until(lambda: d.done)
     assert d.ok and d.mission.home.lat_deg == pytest.approx(46.0)
 
 
@@ -110,22 +126,31 @@ def test_plan_replaces_lissajous_by_transit_and_hold():
     assert path[-1][2] == 0.0 and len(path) > 400
 
 
+def _flying_to_the_leg(r: VehicleRig, plan) -> None:
+    """Upload ``plan``, arm, start it; run until the GCS streams its first guided leg (the
+    vehicle reached the leg's hold item)."""
+    up = r.link.upload(plan)
+    r.until(lambda: up.done)
+    assert up.ok
+    arm = r.link.arm()
+    r.until(lambda: arm.done)
+    start = r.link.start_mission()
+    r.until(lambda: start.done)
+    assert arm.accepted and start.accepted
+    assert r.ap.mode == Mode.AUTO and r.link.runner is None
+    r.until(lambda: r.link.runner is not None, dt=0.001)
+    assert r.vehicle.proto.mission.current_seq == plan.legs[0].hold_seq
+
+
 def test_guided_leg_streams_the_curve_and_resumes_auto(tmp_path):
-    r = Rig(tmp_path, speedup=20.0)
-    r.run(0.2)
+    r = VehicleRig(tmp_path, speedup=20.0)
+    r.connect()
     curve = Lissajous(3, 3, 0.0785398, 0.1570796, 3, duration_s=4.0)
     mission = Mission("t", (Takeoff(3), curve, Waypoint(0, 0, 3)))
     plan = build_plan(mission)
-    r.link.upload(plan)
-    r.run(0.05)
-    r.link.arm()
-    r.link.start_mission()
-    r.run(0.05)
-    assert r.vehicle.custom_mode == MODES["AUTO"] and r.link.runner is None
     leg = plan.legs[0]
-    r.vehicle.set_seq(leg.hold_seq)
-    r.run(0.005, dt=0.001)
-    assert r.link.runner is not None and r.vehicle.custom_mode == MODES["GUIDED"]
+    _flying_to_the_leg(r, plan)
+    r.until(lambda: r.ap.mode == Mode.GUIDED, limit_s=0.005, dt=0.001)
     r.run(0.1, dt=0.001)  # 2 s of vehicle time
     assert r.link.fresh_snapshot().streaming
     targets = r.vehicle.targets
@@ -138,28 +163,27 @@ def test_guided_leg_streams_the_curve_and_resumes_auto(tmp_path):
         assert (m.x, m.y, m.z) == pytest.approx(tuple(pos), abs=2e-3)
         assert (m.vx, m.vy) == pytest.approx(tuple(vel[0:2]), abs=2e-3)
         assert (m.afx, m.afy) == pytest.approx(tuple(acc[0:2]), abs=2e-3)
-    r.run(0.3, dt=0.001)  # past the end (duration 4 s + 2 s ramp = 6 s)
-    assert r.link.runner.state == "done"
-    assert r.vehicle.custom_mode == MODES["AUTO"] and r.vehicle.mission_seq == leg.resume_seq
-    assert r.vehicle.pos_ned == pytest.approx(leg.curve.end_ned, abs=1e-3)
-    r.run(0.5)
-    assert r.link.runner.state == "done" and len(r.vehicle.targets) < 140  # not restarted
+    r.until(lambda: r.link.runner.state == "done", dt=0.001)  # duration 4 s + 2 s ramp
+    r.until(lambda: r.ap.mode == Mode.AUTO, limit_s=0.1, dt=0.001)
+    assert r.vehicle.proto.mission.current_seq == leg.resume_seq
+    last = r.vehicle.targets[-1]
+    assert (last.x, last.y, last.z) == pytest.approx(leg.curve.end_ned, abs=1e-3)
+    assert tuple(r.ap.flight.pos_ned) == pytest.approx(leg.curve.end_ned, abs=0.05)
+    count = len(r.vehicle.targets)
+    r.until(lambda: r.ap.mission_state == MissionState.COMPLETE)  # the last waypoint
+    assert r.link.runner.state == "done" and len(r.vehicle.targets) == count  # not restarted
 
 
 def test_guided_leg_stops_when_the_pilot_takes_over(tmp_path):
-    r = Rig(tmp_path, speedup=20.0)
-    r.run(0.2)
+    r = VehicleRig(tmp_path, speedup=20.0)
+    r.connect()
     plan = build_plan(load_any_mission(f"{MISSIONS}/figure_eight_pid.yaml"))
-    r.link.upload(plan)
-    r.run(0.05)  # the upload done: the vehicle refuses MISSION_START without a mission
-    r.link.arm()
-    r.link.start_mission()
-    r.run(0.05)
-    r.vehicle.set_seq(plan.legs[0].hold_seq)
+    _flying_to_the_leg(r, plan)
     r.run(0.2, dt=0.002)
-    r.link.land()
-    r.run(0.1, dt=0.002)
-    count = len(r.vehicle.targets)
-    r.run(0.2, dt=0.002)
-    assert r.link.runner.state == "aborted" and len(r.vehicle.targets) == count
+    land = r.link.land()
+    r.until(lambda: r.link.runner.state == "aborted", dt=0.002)
     assert any("guided leg stopped" in t for t in r.logs())
+    count = len(r.vehicle.targets)
+    r.until(lambda: land.done and not r.ap.armed, dt=0.002)  # down, disarmed
+    assert land.accepted and r.link.runner.state == "aborted"
+    assert len(r.vehicle.targets) == count

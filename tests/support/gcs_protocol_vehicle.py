@@ -1,8 +1,9 @@
 """The real vehicle in-process for ground-station app tests: a ``Vehicle`` behind the
 real ``VehicleProtocol`` and parameter server, with the interface a FakeVehicle offers
 the fake transports (``outbox``, ``deliver``, ``step``), so a VehicleLink drives it
-through ``tests.support.gcs_fake_links.LiveTransport`` on the wall clock, simulated time
-running ``speedup`` times faster."""
+through ``tests.support.gcs_fake_links.LiveTransport`` on the wall clock, or through a
+FakeTransport on the test's fake time (``tests.support.gcs_link_rig.VehicleRig``),
+simulated time running ``speedup`` times faster."""
 
 from __future__ import annotations
 
@@ -36,6 +37,16 @@ class ProtocolVehicle:
         self.outbox: list[mavlink2.MAVLink_message] = []
         self.received: list[mavlink2.MAVLink_message] = []
         self._origin: tuple[float, float] | None = None  # (wall s, simulated s) at start
+
+    @property
+    def commands(self) -> list[mavlink2.MAVLink_message]:
+        """The COMMAND_LONGs received, oldest first."""
+        return [m for m in self.received if m.get_type() == "COMMAND_LONG"]
+
+    @property
+    def targets(self) -> list[mavlink2.MAVLink_message]:
+        """The SET_POSITION_TARGET_LOCAL_NEDs received, oldest first."""
+        return [m for m in self.received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
 
     def _changed(self, name: str, value: float) -> None:
         apply_param(self.vehicle, name, value, self.server.values)
