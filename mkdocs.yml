@@ -55,7 +55,7 @@ nav:
       - Parameters: vehicle/parameters.md
       - Failsafes: vehicle/failsafes.md
       - Geofence and rally points: vehicle/fence-rally.md
-      - A fleet in one process: vehicle/fleet.md
+      - A fleet: vehicle/fleet.md
   - The ground station: gcs.md
   - Mission, fleet and campaign files: formats.md
   - Controllers and tuning: tuning.md

@@ -18,8 +18,10 @@ Prints:
   arrival, divided by the asked speedup: 1.000 is on pace), min / median / max, and how
   many are within 1 %; HEARTBEAT rate per vehicle in simulated Hz (min / median);
   datagrams per second received;
-- the process's CPU (cores, utime + stime from /proc/PID/stat over the window) and RSS
-  (VmRSS at the end); with ``--rss-baseline`` a 1-vehicle run first, and the RSS per
+- the CPU of the process and its worker processes (``--workers``; cores, utime + stime
+  from /proc/PID/stat over the window) and their memory (the sum of their Pss at the
+  end: pages shared after the fork counted once); with ``--rss-baseline`` a 1-vehicle
+  run first, and the memory per
   vehicle beyond the first.
 - ``--find-max``: the largest N that holds 1x (every vehicle within 1 % and every
   HEARTBEAT rate >= 0.95 Hz over ``--seconds``), by doubling then bisecting N;
@@ -59,18 +61,44 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE = 3, 4
 
 
+def process_tree(pid: int) -> list[int]:
+    """``pid`` and its live children (a fleet's worker processes; not the kernel
+    readiness's compile children, which are gone once the kernels are ready)."""
+    out = [pid]
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
 def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process (s)."""
-    fields_ = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields_[11]) + int(fields_[12])) / CLK_TCK
+    """utime + stime (s) of a process and its live children."""
+    total = 0.0
+    for p in process_tree(pid):
+        try:
+            fields_ = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields_[11]) + int(fields_[12])) / CLK_TCK
+    return total
 
 
 def rss_mb(pid: int) -> float:
-    """Resident set size (MB) of a process."""
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024.0
-    return math.nan
+    """Memory (MB) of a process and its live children: the sum of their proportional set
+    sizes (Pss: pages shared after a fork counted once, split among the sharers)."""
+    total_kb = 0
+    for p in process_tree(pid):
+        try:
+            text = Path(f"/proc/{p}/smaps_rollup").read_text()
+        except OSError:
+            continue
+        total_kb += sum(int(line.split()[1]) for line in text.splitlines()
+                        if line.startswith("Pss:"))
+    return total_kb / 1024.0 if total_kb else math.nan
 
 
 @dataclass
@@ -105,12 +133,14 @@ class Result:
             f"HEARTBEAT min {hb[0]:.2f} median {statistics.median(hb):.2f} Hz simulated"
             + (f"; no SYSTEM_TIME from sysids {self.missing}" if self.missing else ""),
             f"  {self.datagrams_s:.0f} datagrams/s on the shared port; process CPU "
-            f"{self.cores:.2f} cores; RSS {self.rss_mb:.1f} MB",
+            f"{self.cores:.2f} cores; memory (Pss) {self.rss_mb:.1f} MB",
         ]
 
 
 VEHICLE_OPTIONS: list[str] = []
 """Options every launch passes on (``--sensors``), set once by ``main``."""
+FLEET_OPTIONS: list[str] = []
+"""Options a launch of more than one vehicle passes on (``--workers``)."""
 
 
 def launch(count: int, speedup: float, gcs_port: int, sdk_base: int,
@@ -118,7 +148,8 @@ def launch(count: int, speedup: float, gcs_port: int, sdk_base: int,
     argv = ["--speedup", f"{speedup:g}", "--out", f"udpout:127.0.0.1:{gcs_port}",
             "--listen", "udpin:127.0.0.1:0", *VEHICLE_OPTIONS]
     if count > 1:
-        argv += ["--count", str(count), "--sdk-out", f"udpout:127.0.0.1:{sdk_base}"]
+        argv += ["--count", str(count), "--sdk-out", f"udpout:127.0.0.1:{sdk_base}",
+                 *FLEET_OPTIONS]
     else:  # one vehicle: its two default-like endpoints
         argv += ["--out", f"udpout:127.0.0.1:{sdk_base}"]
     env = dict(os.environ)
@@ -302,6 +333,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fly", action="store_true", help="GUIDED, arm, take off to 10 m first")
     p.add_argument("--sensors", default="realistic",
                    help="the vehicles' --sensors (default realistic, the vehicle's default)")
+    p.add_argument("--workers", default="auto",
+                   help="the fleet's worker processes (autopilot --workers; default auto)")
     p.add_argument("--rss-baseline", action="store_true",
                    help="a 1-vehicle run first: RSS per vehicle beyond the first")
     p.add_argument("--find-max", action="store_true",
@@ -315,6 +348,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-main", action="store_true", help="skip the main --count run")
     args = p.parse_args(argv)
     VEHICLE_OPTIONS[:] = ["--sensors", args.sensors]
+    FLEET_OPTIONS[:] = ["--workers", args.workers]
     if not (args.seconds > 2 and math.isfinite(args.seconds)):
         p.error("--seconds must be > 2")
     base = None
@@ -327,7 +361,8 @@ def main(argv: list[str] | None = None) -> int:
         r = run(args.count, args.speedup, args.seconds, args.fly, profile_out=prof_path)
         if base is not None and args.count > 1:
             per = (r.rss_mb - base.rss_mb) / (args.count - 1)
-            print(f"RSS: 1 vehicle {base.rss_mb:.1f} MB, {args.count} vehicles {r.rss_mb:.1f} MB "
+            print(f"memory (Pss): 1 vehicle {base.rss_mb:.1f} MB, {args.count} vehicles "
+                  f"{r.rss_mb:.1f} MB "
                   f"= {per:.2f} MB per vehicle beyond the first", flush=True)
         if prof_path and Path(prof_path).exists():
             print_profile(prof_path)

@@ -1,4 +1,4 @@
-"""A fleet in one process: N vehicles' ``RealtimeLoop``s run by one loop on one clock.
+"""A fleet: N vehicles' ``RealtimeLoop``s run by one loop on one clock (per worker).
 
 ``FleetLoop`` owns the pacing that a single ``RealtimeLoop`` does for itself: one wall
 clock, one simulated time target ``(wall - wall0) * speedup`` for every vehicle, one
@@ -37,12 +37,14 @@ Each pass:
    resend and are handled.  Datagrams from the fleet's own sockets (with the default
    ports and more than 20 vehicles an SDK port 14540+i is another vehicle's listen port
    14560+j) are dropped (``stats.own_echoes``);
+   Over worker processes (``fleet_workers``: one ``FleetLoop`` each, joined by a
+   ``WorkerChannel``) a message for another worker's vehicle, or for all, is handed on
+   with the sysid whose socket got it; that worker checks copies and delivers it;
 4. ``after_pass`` (the fleet's parameter file is flushed there, once per pass);
 5. wait (``selectors``: many vehicles have more sockets than ``select`` takes) for a
    datagram or the next wake: the earliest stream slot of any vehicle when slots are
    further apart than a tick (low speedups), else the next tick.
-
-Costs per pass are O(N) plus O(S log N) for S slices; routing is a dictionary lookup.
+Costs per pass: O(N) plus O(S log N) for S slices; routing is a dictionary lookup.
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ from autopilot.cli.realtime import (
 )
 
 if TYPE_CHECKING:
+    from autopilot.cli.fleet_channel import WorkerChannel
     from autopilot.flight.kernel_readiness import KernelReadiness
     from autopilot.link.transport import Message
 
@@ -89,7 +92,10 @@ class FleetLoop:
 
     ``members`` are built with the shared ``readiness`` (so that they start in BOOT); their
     own clocks, waits and consoles are not used.  ``wait(timeout_s)`` replaces the
-    selector wait (tests); ``after_pass()`` runs after every pass.
+    selector wait (tests); ``after_pass()`` runs after every pass.  One worker of several
+    (module doc): ``remote`` joins it to the others, ``own`` are the addresses of every
+    socket of the whole fleet, and ``say_readiness`` False leaves the readiness worker's
+    lines to another worker.
     """
 
     def __init__(self, members: Sequence[RealtimeLoop], speedup: float = 1.0, *,
@@ -98,7 +104,10 @@ class FleetLoop:
                  wait: Callable[[float], None] | None = None,
                  readiness: KernelReadiness | None = None,
                  console: Callable[[str], None] | None = None,
-                 after_pass: Callable[[], None] | None = None) -> None:
+                 after_pass: Callable[[], None] | None = None,
+                 remote: WorkerChannel | None = None,
+                 own: frozenset[Hashable] | None = None,
+                 say_readiness: bool = True) -> None:
         if not members:
             raise ValueError("a fleet needs at least one vehicle")
         if not (math.isfinite(speedup) and speedup > 0):
@@ -118,8 +127,10 @@ class FleetLoop:
             if sysid in self.by_sysid:
                 raise ValueError(f"two vehicles with sysid {sysid}")
             self.by_sysid[sysid] = member
+        self.remote = remote
+        self.say_readiness = say_readiness
         self._booting = list(self.members) if readiness is not None else []
-        self._own = own_addresses(self.members)
+        self._own = own_addresses(self.members) if own is None else own
         self._seen: dict[tuple[Hashable, bytes], tuple[int, float]] = {}
         self._seen_order: deque[tuple[float, tuple[Hashable, bytes]]] = deque()
         self._selector: selectors.BaseSelector | None = None
@@ -157,9 +168,10 @@ class FleetLoop:
 
     # -- running ------------------------------------------------------------------------
 
-    def run(self, stop: Callable[[], bool]) -> None:
-        """Loop until ``stop()`` returns True."""
-        self._wall0 = self.clock()
+    def run(self, stop: Callable[[], bool], wall0: float | None = None) -> None:
+        """Loop until ``stop()`` returns True; ``wall0`` (the clock's time at which the
+        fleet's simulated time started) makes several workers keep one clock."""
+        self._wall0 = self.clock() if wall0 is None else wall0
         self._sim0 = self.t_min_s()
         try:
             while not stop():
@@ -194,9 +206,9 @@ class FleetLoop:
             return
         if self._selector is None:
             self._selector = selectors.DefaultSelector()
-            for member in self.members:
-                for fd in member.links.filenos():
-                    self._selector.register(fd, selectors.EVENT_READ)
+            fds = [fd for member in self.members for fd in member.links.filenos()]
+            for fd in fds + (self.remote.filenos() if self.remote is not None else []):
+                self._selector.register(fd, selectors.EVENT_READ)
         if not self._selector.get_map():
             time.sleep(timeout_s)
             return
@@ -212,7 +224,8 @@ class FleetLoop:
         if r is None:
             return
         for line in r.take_lines():
-            self.console(f"autopilot: {line}")
+            if self.say_readiness:
+                self.console(f"autopilot: {line}")
         if not self._booting:
             return
         said: dict[str, list[int]] = {}
@@ -257,10 +270,14 @@ class FleetLoop:
 
     def receive(self) -> None:
         """Read every vehicle's sockets and route each message (module doc)."""
-        now = self.clock() if len(self.members) > 1 else 0.0
+        many = len(self.members) > 1 or self.remote is not None
+        now = self.clock() if many else 0.0
         for j, member in enumerate(self.members):
             for peer, msg in member.links.receive(member.link_s()):
                 self.route(j, peer, msg, now)
+        if self.remote is not None:
+            for origin, peer, trusted, msg in self.remote.receive():
+                self.deliver_forwarded(origin, peer, trusted, msg, now)
 
     def route(self, j: int, peer: Hashable, msg: Message, now: float) -> None:
         """Hand ``msg``, received on member ``j``'s socket from ``peer``, to the vehicle(s)
@@ -269,25 +286,49 @@ class FleetLoop:
         if addr in self._own:
             self.stats.own_echoes += 1
             return
-        if len(self.members) > 1 and self._copy(j, addr, msg, now):
+        member = self.members[j]
+        origin = member.protocol.sysid
+        many = len(self.members) > 1 or self.remote is not None
+        if many and self._copy(origin, addr, msg, now):
             self.stats.copies += 1
             return
-        member = self.members[j]
         trusted = member.links.trusted(msg)
         target = getattr(msg, "target_system", 0)
+        remote = self.remote
         if not target:
-            if len(self.members) > 1:
+            if many:
                 self.stats.broadcasts += 1
             for dest in self.members:
                 dest.deliver(peer, msg, trusted)
+            if remote is not None:
+                remote.forward(None, origin, peer, trusted, msg)
+            return
+        worker = remote.remote_worker(target) if remote is not None else None
+        if worker is not None:
+            self.stats.routed += 1
+            remote.forward(worker, origin, peer, trusted, msg)
             return
         dest = self.by_sysid.get(target, member)
         if dest is not member:
             self.stats.routed += 1
         dest.deliver(peer, msg, trusted)
 
-    def _copy(self, j: int, addr: Hashable, msg: Message, now: float) -> bool:
-        """True if these bytes from ``addr`` reached another vehicle's socket lately."""
+    def deliver_forwarded(self, origin: int, peer: Hashable, trusted: bool, msg: Message,
+                          now: float) -> None:
+        """A message another worker's vehicle ``origin`` received: to the vehicle here
+        it targets, or to every vehicle here (no target); a copy is dropped."""
+        addr = peer[1] if isinstance(peer, tuple) and len(peer) == 2 else peer
+        if self._copy(origin, addr, msg, now):
+            self.stats.copies += 1
+            return
+        target = getattr(msg, "target_system", 0)
+        dest = self.by_sysid.get(target) if target else None
+        for member in (self.members if not target else [dest] if dest else []):
+            member.deliver(peer, msg, trusted)
+
+    def _copy(self, origin: int, addr: Hashable, msg: Message, now: float) -> bool:
+        """True if these bytes from ``addr`` reached another vehicle's socket lately
+        (``origin``: the sysid of the vehicle whose socket got them)."""
         seen, order = self._seen, self._seen_order
         while order and order[0][0] < now - DUPLICATE_WINDOW_S:
             _t, old = order.popleft()
@@ -298,9 +339,9 @@ class FleetLoop:
         except (AttributeError, TypeError):
             return False
         first = seen.get(key)
-        if first is not None and first[0] != j:
+        if first is not None and first[0] != origin:
             return True
-        seen[key] = (j, now)
+        seen[key] = (origin, now)
         order.append((now, key))
         return False
 

@@ -10,14 +10,13 @@ from __future__ import annotations
 import signal
 import sys
 import time
-from dataclasses import fields
 from types import FrameType
 
 from autopilot.cli.fleet import FleetLoop
+from autopilot.cli.fleet_workers import WorkerSet, fleet_totals, split_fleet
 from autopilot.cli.options import OptionError
 from autopilot.cli.run_app import App, build_app
 from autopilot.cli.run_options import build_parser
-from autopilot.link.transport import LinkStats
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,29 +36,30 @@ def main(argv: list[str] | None = None) -> int:
 
     old = signal.signal(signal.SIGTERM, on_signal)
     wall0 = time.monotonic()
+    workers: WorkerSet | None = None
     try:
         print(app.banner, flush=True)
         for warning in app.warnings:
             print(f"autopilot: {warning}", file=sys.stderr, flush=True)
-        app.loop.run(lambda: stopping["flag"])
+        if app.workers > 1:
+            workers = split_fleet(app, app.workers)
+        app.loop.run(lambda: stopping["flag"], wall0=workers.wall0 if workers else None)
     except KeyboardInterrupt:
         pass
     finally:
         signal.signal(signal.SIGTERM, old)
+        if workers is not None:
+            workers.stop()
         app.close()
-    print(exit_summary(app, time.monotonic() - wall0), file=sys.stderr, flush=True)
+    print(exit_summary(app, time.monotonic() - wall0, workers), file=sys.stderr, flush=True)
     return 0
 
 
-def exit_summary(app: App, wall_s: float) -> str:
+def exit_summary(app: App, wall_s: float, workers: WorkerSet | None = None) -> str:
     """The line printed on exit: simulated and wall time, pacing and link counters (a
-    fleet's: summed over its vehicles, with its routing counters)."""
+    fleet's: summed over its vehicles and workers, with its routing counters)."""
     if isinstance(app.loop, FleetLoop):
-        st = app.loop.totals()
-        ln = LinkStats()
-        for v in app.vehicles:
-            for f in fields(LinkStats):
-                setattr(ln, f.name, getattr(ln, f.name) + getattr(v.links.stats, f.name))
+        st, ln = fleet_totals(app, workers)
         who = f"fleet of {len(app.vehicles)}"
         routing = (f"routing: {st.routed} routed, {st.broadcasts} to all, {st.copies} copies "
                    f"dropped, {st.own_echoes} own echoes; ")

@@ -19,6 +19,7 @@ from autopilot.cli.run_options import (
     check_speedup,
     parse_home,
     read_signing_key,
+    worker_count,
 )
 from autopilot.cli.run_vehicle import VehicleApp, build_vehicle
 from autopilot.control.gains import Gains
@@ -52,6 +53,8 @@ class App:
     vehicles: list[VehicleApp] = field(default_factory=list)
     store: ParamSections | None = None
     warnings: list[str] = field(default_factory=list)
+    workers: int = 1
+    """Worker processes the fleet is to run on (``cli.fleet_workers``)."""
 
     def close(self) -> None:
         """Stop the readiness worker's children, save pending parameters, close sockets."""
@@ -149,17 +152,20 @@ def build_app(args: argparse.Namespace, argv: list[str]) -> App:
 
     loop = FleetLoop([v.loop for v in vehicles], args.speedup, readiness=readiness,
                      after_pass=after_pass if store is not None else None)
+    workers = worker_count(args)
     lines = [f"autopilot: fleet of {args.count} tricopters ({flight.controller}, "
-             f"{flight.plant} plant), sysids {args.sysid}..{vehicles[-1].sysid}, "
+             f"{flight.plant} plant, {flight.sensing_name} sensing), sysids "
+             f"{args.sysid}..{vehicles[-1].sysid}, "
              f"{args.spacing_m:g} m apart east of {home.lat_deg:.6f},{home.lon_deg:.6f},"
-             f"{home.alt_m:g}; speedup {args.speedup:g}x{'; signing on' if key else ''}"]
+             f"{home.alt_m:g}; speedup {args.speedup:g}x{'; signing on' if key else ''}"
+             f"{f'; {workers} worker processes' if workers > 1 else ''}"]
     for i, v in enumerate(vehicles):
         outs, ins = v.where()
         lines.append(f"autopilot: vehicle {i} sysid {v.sysid} home {v.home.lat_deg:.7f},"
                      f"{v.home.lon_deg:.7f},{v.home.alt_m:g}; sending to {outs}; "
                      f"listening on {ins}")
     return App(first.links, first.vehicle, first.protocol, loop, "\n".join(lines), readiness,
-               vehicles, store, sdk_ports_left_out(args, plans))
+               vehicles, store, sdk_ports_left_out(args, plans), workers)
 
 
 def flush_params(store: ParamSections | None, vehicles: list[VehicleApp],

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 
 from autopilot.cli.options import OptionError, add_sensors_option, add_sim_options
 from autopilot.link.signing_key import SigningKeyError, load_signing_key
@@ -17,6 +18,8 @@ DEFAULT_ENDPOINTS = (*DEFAULT_OUTS, DEFAULT_LISTEN)
 MAX_SPEEDUP = 1000.0
 MIN_COUNT, MAX_COUNT = 1, 255
 MAX_FLEET_SYSID = 250
+VEHICLES_PER_WORKER = 40
+"""``--workers auto``: one worker process per this many vehicles, at most one per core."""
 DEFAULT_FLEET_OUT = DEFAULT_OUTS[0]
 DEFAULT_SDK_OUT = DEFAULT_OUTS[1]
 GIVEN_FLAGS = {"--controller": ("CTRL_TYPE",), "--wind-m-s": ("SIM_WIND_SPD",),
@@ -47,6 +50,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=int, default=1, metavar="N",
                    help=f"vehicles in this process, {MIN_COUNT}..{MAX_COUNT} (default 1); "
                         "each a full MAVLink vehicle (see --sdk-out, --listen)")
+    p.add_argument("--workers", default="auto", metavar="W",
+                   help="a fleet's worker processes behind this command: auto (default: one "
+                        f"per {VEHICLES_PER_WORKER} vehicles, at most one per core) or "
+                        "1..N; the ports, routing and parameter file are those of one")
     p.add_argument("--spacing-m", type=float, default=5.0, metavar="M",
                    help="a fleet's vehicle i has its home i*M metres east of --home "
                         "(default 5, as ArduPilot's --auto-offset-line 90,5)")
@@ -116,10 +123,34 @@ def check_speedup(speedup: float) -> None:
         raise OptionError(f"--speedup must be in (0, {MAX_SPEEDUP:g}], got {speedup}")
 
 
+def auto_workers(count: int, cpus: int | None = None) -> int:
+    """Workers for ``--workers auto``: ceil(count / VEHICLES_PER_WORKER), at most the
+    cores (``cpus``, default this machine's), at least 1."""
+    cpus = cpus if cpus is not None else (os.cpu_count() or 1)
+    return max(1, min(cpus, math.ceil(count / VEHICLES_PER_WORKER)))
+
+
+def worker_count(args: argparse.Namespace) -> int:
+    """``--workers`` as a number for ``--count`` vehicles (OptionError if not auto or
+    1..count)."""
+    if args.workers == "auto":
+        return auto_workers(args.count)
+    try:
+        n = int(args.workers)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= args.count:
+        raise OptionError(f"--workers must be auto or 1..{args.count} (--count), "
+                          f"got {args.workers}")
+    return n
+
+
 def check_fleet_options(args: argparse.Namespace) -> None:
-    """``--count``, ``--sysid`` and ``--spacing-m`` (OptionError), before any socket opens."""
+    """``--count``, ``--workers``, ``--sysid`` and ``--spacing-m`` (OptionError), before
+    any socket opens."""
     if not MIN_COUNT <= args.count <= MAX_COUNT:
         raise OptionError(f"--count must be {MIN_COUNT}..{MAX_COUNT}, got {args.count}")
+    worker_count(args)
     if not math.isfinite(args.spacing_m):
         raise OptionError(f"--spacing-m must be a finite distance, got {args.spacing_m}")
     if args.count == 1:

@@ -78,6 +78,7 @@ class Flight:
         self.last_u = np.zeros(4)
         self.last_act = np.zeros(4)
         self._rest_s = np.zeros(3)
+        self._packed_gains: tuple[Gains | None, np.ndarray] = (None, np.zeros(0))
         self.sensing: SensingState | None = None
         if self.sensors is not None:
             # a stream of its own (spawned: the gusts' draws are those of an ideal flight)
@@ -132,11 +133,14 @@ class Flight:
                 stop_arg: tuple[float, float] = (0.0, 0.0)) -> ChunkResult:
         """Fly ``len(ref)`` control periods (fewer if a stop rule fires)."""
         n = ref.shape[0]
-        wind, self._gust = wind_series(n, self.dt_s, self.params.environment, self.rng,
-                                       self._gust)
+        env = self.params.environment
+        if env.gust_std_m_s > 0.0 and self.rng is not None:
+            wind, self._gust = wind_series(n, self.dt_s, env, self.rng, self._gust)
+        else:  # constant: one row, which the kernels read for every period
+            wind = (np.asarray(env.wind_ned_m_s, dtype=float) + self._gust).reshape(1, 3)
         out = np.zeros((n if log else 0, LOG_SIZE))
         status = np.zeros(3, dtype=np.int64)
-        g = self.gains[self.controller].as_array()
+        g = self._gains_array()
         self._rest_s[0], self._rest_s[1] = stop_arg
         if stop_rule != STOP_LANDED:
             self._rest_s[2] = 0.0
@@ -159,6 +163,14 @@ class Flight:
             self.last_u = out[steps - 1, LOG_U:LOG_U + 4].copy()
             self.last_act = out[steps - 1, LOG_ROTORS:LOG_TILT + 1].copy()
         return ChunkResult(steps, int(status[1]), int(status[2]), out[:steps], est[:steps])
+
+    def _gains_array(self) -> np.ndarray:
+        """The flying controller's gains as the kernels take them, packed once per
+        ``Gains`` object (gains are immutable: a change is a new object)."""
+        gains = self.gains[self.controller]
+        if self._packed_gains[0] is not gains:
+            self._packed_gains = (gains, gains.as_array())
+        return self._packed_gains[1]
 
     # -- readings -------------------------------------------------------------------
 

@@ -45,6 +45,8 @@ from sim.sensor_params import (
 
 SLOWEST_GPS_HZ = 1.0
 """The slowest GPS rate a flight may switch to (SIM_GPS1_HZ's floor), Hz."""
+NORMALS_BLOCK = 256
+"""Periods of sensor noise drawn from the generator in one call (``normals``)."""
 
 
 @dataclass
@@ -68,7 +70,8 @@ class SensingState:
     counters: np.ndarray = field(init=False)
     ratios: np.ndarray = field(init=False)
     fused: np.ndarray = field(init=False)
-    pending: np.ndarray = field(init=False)
+    drawn: np.ndarray = field(init=False)
+    drawn_at: int = field(init=False)
 
     @classmethod
     def create(cls, sensors: SensorParams, rng: np.random.Generator, dt_s: float,
@@ -94,7 +97,8 @@ class SensingState:
         self.ratios = np.zeros(4)
         self.fused = np.zeros(3, dtype=np.int64)
         self.sstate = initial_sensor_state(self.sp, self.rng)
-        self.pending = np.zeros((0, NORMALS_PER_STEP))
+        self.drawn = np.zeros((0, NORMALS_PER_STEP))
+        self.drawn_at = 0
 
     def start(self, pos: np.ndarray, vel: np.ndarray, q: np.ndarray) -> None:
         """The filter and the output predictor at this true state, the rings cleared;
@@ -144,21 +148,23 @@ class SensingState:
         return True
 
     def normals(self, n: int) -> np.ndarray:
-        """(n, NORMALS_PER_STEP) draws for the next ``n`` periods: the pending ones
-        first, then fresh ones."""
-        have = self.pending.shape[0]
-        if have >= n:
-            out, self.pending = self.pending[:n], self.pending[n:]
-            return np.ascontiguousarray(out)
-        fresh = self.rng.standard_normal((n - have, NORMALS_PER_STEP))
-        out = np.vstack((self.pending, fresh)) if have else fresh
-        self.pending = self.pending[:0]
+        """(n, NORMALS_PER_STEP) draws for the next ``n`` periods, the ones put back by
+        ``keep_unused`` first.  The generator is drawn from ``NORMALS_BLOCK`` periods at a
+        time: numpy's Generator fills an array in order, so the draws are those of one
+        call per chunk, only fewer calls."""
+        have = self.drawn.shape[0] - self.drawn_at
+        if have < n:
+            fresh = self.rng.standard_normal((max(n - have, NORMALS_BLOCK), NORMALS_PER_STEP))
+            self.drawn = np.vstack((self.drawn[self.drawn_at:], fresh)) if have else fresh
+            self.drawn_at = 0
+        out = self.drawn[self.drawn_at:self.drawn_at + n]
+        self.drawn_at += n
         return out
 
     def keep_unused(self, normals: np.ndarray, used: int) -> None:
-        """Put back the draws of the periods a chunk did not fly."""
-        if used < normals.shape[0]:
-            self.pending = np.vstack((normals[used:], self.pending))
+        """Put back the draws of the periods a chunk did not fly (``normals`` the block the
+        last ``normals`` call returned)."""
+        self.drawn_at -= normals.shape[0] - used
 
     def gps_age_s(self) -> float:
         """Seconds of the filter's time since it last fused a GPS fix."""

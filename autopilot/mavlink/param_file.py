@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import yaml
@@ -189,6 +189,9 @@ class ParamSections:
         except FileNotFoundError:
             self.sections = {}
         self.dirty: set[int] = set()
+        self.relay: Callable[[int, dict[str, float]], object] | None = None
+        """Set in a fleet's worker process other than the file's writer: ``put`` hands
+        each section to it instead (``cli.fleet_workers``)."""
 
     def values(self, sysid: int, specs: Iterable[ParamSpec]) -> dict[str, float]:
         """``sysid``'s saved values, checked against its table (ParamFileError)."""
@@ -196,7 +199,11 @@ class ParamSections:
                             f"{self.path}: {section_name(sysid)}")
 
     def put(self, sysid: int, values: Mapping[str, float]) -> None:
-        """Replace ``sysid``'s section (written at the next ``flush``)."""
+        """Replace ``sysid``'s section (written at the next ``flush``, or handed to
+        ``relay`` if set)."""
+        if self.relay is not None:
+            self.relay(sysid, dict(values))
+            return
         self.sections[sysid] = dict(values)
         self.dirty.add(sysid)
 

@@ -325,15 +325,15 @@ class VehicleCore:
 
     def _breaches_now(self) -> int:
         """Fences breached at the present position (FENCE_TYPE bits)."""
-        n, e, d = (float(v) for v in self.flight.est_pos_ned)
+        n, e, d = self.flight.est_pos_ned.tolist()
         return breaches(n, e, -d, self.fence, self.fence_settings)
 
     def _check_fence(self, t: float) -> None:
         """Watch the fence (each step and after each chunk): report a new breach and
         switch to FENCE_ACTION's recovery mode when armed in flight."""
-        if not np.all(np.isfinite(self.flight.est_pos_ned)):
+        n, e, d = self.flight.est_pos_ned.tolist()
+        if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(d)):
             return
-        n, e, d = (float(v) for v in self.flight.est_pos_ned)
         breach = self.fence_monitor.check(t, n, e, -d, self.fence, self.fence_settings,
                                           self.armed and self.flying, self.mode)
         if breach is None or not breach.text:
