@@ -43,7 +43,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"autopilot: {warning}", file=sys.stderr, flush=True)
         if app.workers > 1:
             workers = split_fleet(app, app.workers)
-        app.loop.run(lambda: stopping["flag"], wall0=workers.wall0 if workers else None)
+            app.loop.run(lambda: stopping["flag"], wall0=workers.wall0)
+        else:
+            app.loop.run(lambda: stopping["flag"])
     except KeyboardInterrupt:
         pass
     finally:
