@@ -15,7 +15,9 @@ from autopilot.control.layout import REF_SIZE
 from autopilot.flight.flight import Flight
 from autopilot.flight.fly import fly_mission
 from autopilot.flight.record_metrics import flight_metrics
+from autopilot.flight.sensing import NORMALS_BLOCK, SensingState
 from autopilot.mission.yaml_file import load_mission
+from sim.sensor_models import NORMALS_PER_STEP
 from sim.sensor_params import SensorParams
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
@@ -61,6 +63,22 @@ def test_a_sensed_flight_in_chunks_is_the_flight_in_one():
     np.testing.assert_array_equal(est_one, est_many)
     assert est_one.shape == (3000, 10)
     assert abs(one[-1, 0] - 2.0) < 0.3                 # it flew the step, on estimates
+
+
+def test_the_noise_periods_not_flown_are_the_next_ones_drawn():
+    """The draws a flight uses, whatever its chunks and early stops, are the generator's
+    stream in order: the oracle is one draw of them all from a generator of the seed."""
+    state = SensingState.create(SensorParams(), np.random.default_rng(8), 0.002)
+    got = []
+    for n, used in ((10, 10), (300, 120), (5, 0), (NORMALS_BLOCK + 7, NORMALS_BLOCK)):
+        block = state.normals(n)
+        assert block.shape == (n, NORMALS_PER_STEP)
+        got.append(block[:used].copy())
+        state.keep_unused(block, used)
+    got = np.concatenate(got)
+    want = np.random.default_rng(8)
+    SensingState.create(SensorParams(), want, 0.002)  # the turn-on biases' draws
+    np.testing.assert_array_equal(got, want.standard_normal((got.shape[0], NORMALS_PER_STEP)))
 
 
 def test_ideal_sensing_has_no_estimate_and_says_so(capsys):
