@@ -4,7 +4,7 @@ State-machine level: a vehicle with ``ready`` False, then the real-time loop's s
 with a stand-in readiness (no compile).  Process level: the real `autopilot` on an empty
 ``NUMBA_CACHE_DIR`` (it compiles the one closed loop it flies, ~15 s of CPU), answering
 parameters, missions and a refused arm while it heartbeats BOOT, then STANDBY.  The GCS:
-the vehicle panel says "initialising" while the vehicle heartbeats BOOT.
+the vehicle panel says "initialising" while the real vehicle (in-process) heartbeats BOOT.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from autopilot.mission.codec import mission_to_mav_items
 from autopilot.mission.yaml_file import load_mission
 from autopilot.vehicle.prearm import INITIALISING
 from tests.support.gcs_fake_links import LiveTransport
-from tests.support.gcs_fakes import FakeVehicle
+from tests.support.gcs_real_vehicle import LinkVehicle
 from tests.support.realtime_fakes import Clock, FakeLinks, StandInReadiness
 from tests.support.vehicle_protocol_gcs import MISSIONS, Gcs
 
@@ -274,23 +274,13 @@ def _start_booting(v, tmp_path: Path) -> None:
 
 # -- the ground station ----------------------------------------------------------------
 
-class BootingVehicle(FakeVehicle):
-    """A FakeVehicle whose heartbeats say BOOT while ``booting``."""
-
-    booting: bool = True
-
-    def emit(self, msg) -> None:
-        if msg.get_type() == "HEARTBEAT" and self.booting:
-            msg.system_status = M.MAV_STATE_BOOT
-        super().emit(msg)
-
-
 async def test_gcs_vehicle_panel_says_initialising_while_the_vehicle_boots():
     from gcs.link.vehicle_link import VehicleLink
     from gcs.ui.app import GcsApp
     from tests.support.gcs_app_pilot import MISSIONS, SIZE, text_of, wait_until
 
-    vehicle = BootingVehicle()
+    vehicle = LinkVehicle()
+    vehicle.vehicle.ready = False  # its kernels still loading, as at a first start
     link = VehicleLink(transport=LiveTransport(vehicle))
     link.start()
     try:
@@ -301,7 +291,8 @@ async def test_gcs_vehicle_panel_says_initialising_while_the_vehicle_boots():
                              "the vehicle panel to say initialising",
                              detail=lambda: text_of(panel))
             assert link.snapshot().initialising
-            vehicle.booting = False
+            vehicle.vehicle.ready = True  # as the real-time loop sets it (the link's
+            # thread, which steps the vehicle, reads the bool whole)
             await wait_until(pilot, lambda: "standby" in text_of(panel),
                              "the vehicle panel to say standby once the vehicle is ready",
                              detail=lambda: text_of(panel))

@@ -1,46 +1,66 @@
-"""Start (s) in the Textual ground station: on a disarmed vehicle it asks first, then
-arms and starts the mission (the real VehicleLink over a scripted vehicle); without
-a vehicle or a mission it says why; on an armed vehicle it starts at once."""
+"""Start (s) in the Textual ground station, the real VehicleLink over the real vehicle
+(in-process, on the wall clock): on a disarmed vehicle it asks first, then arms and
+starts the mission; without a vehicle or a mission it says why, and a vehicle that
+refuses to arm (standing on a slope) says why; on an armed vehicle it starts at once."""
 
 from __future__ import annotations
+
+import math
+import time
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from textual.widgets import Label
 from textual.widgets._footer import FooterKey
 
-from gcs.link.events import SnapshotEvent
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
 from gcs.link.vehicle_link import VehicleLink
 from gcs.ui.app import GcsApp
 from tests.support.gcs_app_pilot import (
     MISSIONS,
     SIZE,
     ask_to_start,
-    connected,
     press,
     text_of,
     wait_until,
 )
-from tests.support.gcs_fake_links import FakeLink, LiveTransport
-from tests.support.gcs_fakes import FakeVehicle
+from tests.support.gcs_fake_links import FleetTransport, LiveTransport
+from tests.support.gcs_real_vehicle import LinkVehicle, ideal_vehicle
+
+SPEEDUP = 5.0
+"""Simulated seconds per wall second of the vehicle (the square's takeoff is 5 s)."""
+
+
+def on_a_slope(roll_deg: float = 20.0) -> Vehicle:
+    """The real vehicle at rest rolled ``roll_deg`` (over the 15 deg it arms at)."""
+    v = ideal_vehicle()
+    v.flight.x[6] = math.radians(roll_deg)  # the paper plant's roll
+    assert v.flight.euler_rad[0] == pytest.approx(math.radians(roll_deg))
+    return v
+
+
+def hovering(alt_m: float = 3.0) -> Vehicle:
+    """The real vehicle armed, hovering at ``alt_m`` in GUIDED."""
+    v = ideal_vehicle()
+    assert v.set_mode(Mode.GUIDED, 0.0).ok and v.arm(0.0).ok and v.takeoff(alt_m, 0.0).ok
+    v.step(alt_m / v.settings.climb_speed_m_s + 4.0)
+    assert v.flying and v.flight.altitude_m == pytest.approx(alt_m, abs=0.1)
+    return v
 
 
 @pytest.fixture
-def link() -> FakeLink:
-    return FakeLink()
-
-
-@pytest.fixture
-def live():
-    """The real VehicleLink on its thread, over a FakeVehicle it steps (wall clock)."""
-    vehicle = FakeVehicle()
+def live(request):
+    """The real VehicleLink on its thread, over the real vehicle it steps (wall clock);
+    ``request.param`` (indirect): the vehicle's builder (default: at rest, disarmed)."""
+    vehicle = LinkVehicle(getattr(request, "param", ideal_vehicle)(), speedup=SPEEDUP)
     real = VehicleLink(transport=LiveTransport(vehicle))
     real.start()
     yield vehicle, real
     real.stop()
 
 
-def sent_commands(vehicle: FakeVehicle, since: int = 0) -> list[int]:
+def sent_commands(vehicle: LinkVehicle, since: int = 0) -> list[int]:
     """COMMAND_LONG ids the vehicle got, from its ``since``-th on (retries left out)."""
     return [m.command for m in vehicle.commands[since:] if m.confirmation == 0]
 
@@ -49,7 +69,7 @@ MODE, ARM, START = (mavlink2.MAV_CMD_DO_SET_MODE, mavlink2.MAV_CMD_COMPONENT_ARM
                     mavlink2.MAV_CMD_MISSION_START)
 
 
-async def connect_and_upload(app: GcsApp, pilot, vehicle: FakeVehicle) -> None:
+async def connect_and_upload(app: GcsApp, pilot, vehicle: LinkVehicle) -> None:
     """Wait for the link, upload square.yaml, wait until the vehicle reports it."""
     f = app.flight
     await wait_until(pilot, lambda: "CONNECTED" in text_of(f.link_panel),
@@ -98,7 +118,7 @@ async def test_start_on_a_disarmed_vehicle_asks_then_arms_and_flies(live):
                          detail=lambda: (snap.snapshot, f.log_panel.texts))
         assert app.screen is f
         assert sent_commands(vehicle, before) == [MODE, ARM, START]  # GUIDED, arm, start
-        assert vehicle.flying_mission and vehicle.in_air
+        assert vehicle.flying_mission and vehicle.vehicle.flying
 
         def shown() -> bool:  # the panel redraws after the snapshot changes
             text = text_of(f.vehicle_panel)
@@ -127,7 +147,7 @@ async def test_start_cancelled_sends_nothing(live):
                              .count("start mission: cancelled (nothing sent)") == c + 1,
                              f"{answer} to close the question", detail=lambda: f.log_panel.texts)
         assert sent_commands(vehicle, before) == []
-        assert not vehicle.armed and not real.snapshot().armed
+        assert not vehicle.vehicle.armed and not real.snapshot().armed
 
 
 async def test_start_without_a_mission_says_why_and_sends_nothing(live):
@@ -145,30 +165,44 @@ async def test_start_without_a_mission_says_why_and_sends_nothing(live):
         await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
                          detail=lambda: f.log_panel.texts)
         assert app.screen is f  # nothing asked
-        assert sent_commands(vehicle, before) == [] and not vehicle.armed
+        assert sent_commands(vehicle, before) == [] and not vehicle.vehicle.armed
 
 
-async def test_start_without_a_vehicle_says_why_and_sends_nothing(link):
-    app = GcsApp(link, MISSIONS)
-    async with app.run_test(size=SIZE) as pilot:
-        f = app.flight
-        await press(app, pilot, "s")
-        why = "start mission: not connected to a vehicle (no heartbeat yet)"
-        await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
-                         detail=lambda: f.log_panel.texts)
-        link.emit(SnapshotEvent(connected(connected=False, heartbeat_age_s=3.0)))
-        await wait_until(pilot, lambda: f.link_panel.snapshot is not None
-                         and f.link_panel.snapshot.ever_connected, "the LOST snapshot")
-        await press(app, pilot, "s")
-        why = "start mission: not connected to a vehicle (link lost)"
-        await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
-                         detail=lambda: f.log_panel.texts)
-        assert app.screen is f and link.calls == []
+async def test_start_without_a_vehicle_says_why_and_sends_nothing():
+    """No vehicle on the port yet; then the real vehicle, until it is gone (powered off:
+    off the port) and the link is lost."""
+    port = FleetTransport([], clock=time.monotonic)
+    real = VehicleLink(transport=port)
+    real.start()
+    try:
+        app = GcsApp(real, MISSIONS)
+        async with app.run_test(size=SIZE) as pilot:
+            f = app.flight
+            await press(app, pilot, "s")
+            why = "start mission: not connected to a vehicle (no heartbeat yet)"
+            await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
+                             detail=lambda: f.log_panel.texts)
+            vehicle = LinkVehicle(speedup=SPEEDUP)
+            port.add(vehicle)
+            await wait_until(pilot, lambda: "CONNECTED" in text_of(f.link_panel), "CONNECTED")
+            port.remove(vehicle)
+            await wait_until(pilot, lambda: f.link_panel.snapshot is not None
+                             and f.link_panel.snapshot.ever_connected
+                             and not f.link_panel.snapshot.connected, "the LOST snapshot")
+            await press(app, pilot, "s")
+            why = "start mission: not connected to a vehicle (link lost)"
+            await wait_until(pilot, lambda: why in f.log_panel.texts, "the reason in the log",
+                             detail=lambda: f.log_panel.texts)
+            assert app.screen is f
+            sent = [m.command for _peer, m in port.sent if m.get_type() == "COMMAND_LONG"]
+            assert not {MODE, ARM, START} & set(sent)
+    finally:
+        real.stop()
 
 
+@pytest.mark.parametrize("live", [on_a_slope], indirect=True)
 async def test_start_when_arming_is_refused_shows_the_vehicles_reason(live):
     vehicle, real = live
-    vehicle.prearm = "vehicle is not level"
     app = GcsApp(real, MISSIONS)
     async with app.run_test(size=SIZE) as pilot:
         f = app.flight
@@ -182,14 +216,18 @@ async def test_start_when_arming_is_refused_shows_the_vehicles_reason(live):
                          detail=lambda: f.log_panel.texts)
         assert "vehicle: PreArm: vehicle is not level" in f.log_panel.texts
         assert sent_commands(vehicle, before) == [MODE, ARM]  # no MISSION_START
-        assert not vehicle.armed and vehicle.custom_mode == 4  # disarmed, in GUIDED
+        assert not vehicle.vehicle.armed and vehicle.vehicle.mode == Mode.GUIDED
 
 
-async def test_start_on_an_armed_vehicle_starts_at_once(link):
-    app = GcsApp(link, MISSIONS)
+@pytest.mark.parametrize("live", [hovering], indirect=True)
+async def test_start_on_an_armed_vehicle_starts_at_once(live):
+    vehicle, real = live
+    app = GcsApp(real, MISSIONS)
     async with app.run_test(size=SIZE) as pilot:
-        link.emit(SnapshotEvent(connected(armed=True, mode="GUIDED", custom_mode=4)))
-        await wait_until(pilot, lambda: link.snapshot().armed, "the armed snapshot")
+        await connect_and_upload(app, pilot, vehicle)
+        await wait_until(pilot, lambda: real.snapshot().armed, "the armed snapshot")
+        before = len(vehicle.commands)
         await press(app, pilot, "s")
-        await wait_until(pilot, lambda: link.calls, "the start call")
-        assert link.calls == [("start",)] and app.screen is app.flight
+        await wait_until(pilot, lambda: vehicle.flying_mission, "the vehicle in the mission",
+                         detail=lambda: app.flight.log_panel.texts)
+        assert sent_commands(vehicle, before) == [START] and app.screen is app.flight

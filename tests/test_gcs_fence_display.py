@@ -14,6 +14,9 @@ from autopilot.mission.items.jump import Jump
 from autopilot.mission.items.land import Land
 from autopilot.mission.items.takeoff import Takeoff
 from autopilot.mission.model import Mission
+from autopilot.mission.wire import FENCE as FENCE_TYPE
+from autopilot.mission.wire import MISSION as MISSION_TYPE
+from autopilot.mission.wire import RALLY as RALLY_TYPE
 from gcs.files.mission_plan import build_plan, fence_summary, item_summary, planned_path
 from gcs.link.events import PlanEvent
 from gcs.link.vehicle_link import VehicleLink
@@ -22,8 +25,8 @@ from gcs.ui.widgets.mission_panel import fence_line
 from gcs.ui.widgets.track_plot import FENCE_IN, FENCE_OUT, RALLY, fence_outlines
 from tests.support.gcs_app_pilot import press, text_of, wait_until
 from tests.support.gcs_fake_links import FakeLink, LiveTransport
-from tests.support.gcs_fakes import FENCE_AND_RALLY, FakeVehicle
 from tests.support.gcs_fenced_mission import FENCE, HOME, ITEMS, MISSION, MISSIONS, RALLY_POINTS
+from tests.support.gcs_real_vehicle import LinkVehicle
 
 R = mavlink2
 
@@ -79,6 +82,9 @@ def styles_in(lines) -> set[str]:
 
 
 async def test_panel_and_plot_show_fence_rally_and_new_items():
+    """The app alone on link events: FakeLink plays each PlanEvent by itself (the real
+    link follows one with its transfer's TransferEvent, whose "download done" then
+    takes the status line, so the plan's own status could not be read)."""
     link = FakeLink()
     app = GcsApp(link, MISSIONS)
     async with app.run_test(size=(170, 48)) as pilot:
@@ -122,7 +128,8 @@ async def test_panel_and_plot_show_fence_rally_and_new_items():
 
 async def test_fenced_plan_file_selected_shown_and_uploaded_with_u(tmp_path):
     """A .plan with a geofence and rally points, picked in the panel: shown on the panel
-    and the plot, and `u` uploads mission, fence and rally to a vehicle that takes them."""
+    and the plot, and `u` uploads mission, fence and rally to the real vehicle
+    (in-process, on the wall clock), which takes them."""
     from autopilot.mission.codec import mission_to_mav_items
     from autopilot.mission.plan_file import write_plan
 
@@ -130,7 +137,7 @@ async def test_fenced_plan_file_selected_shown_and_uploaded_with_u(tmp_path):
                       fence=FENCE, rally=RALLY_POINTS)
     write_plan(tmp_path / "fenced.plan", mission_to_mav_items(mission, HOME, "global"),
                HOME, fence=FENCE, rally=RALLY_POINTS)
-    vehicle = FakeVehicle(capabilities=FENCE_AND_RALLY)
+    vehicle = LinkVehicle()
     link = VehicleLink(transport=LiveTransport(vehicle))
     link.start()
     try:
@@ -147,10 +154,10 @@ async def test_fenced_plan_file_selected_shown_and_uploaded_with_u(tmp_path):
             await press(app, pilot, "u")
             status = panel.query_one("#mission-status", Label)
             await wait_until(pilot, lambda: "upload done" in text_of(status)
-                             and len(vehicle.rally.items) == 2,
+                             and len(vehicle.stored(RALLY_TYPE)) == 2,
                              "mission, fence and rally uploaded",
                              detail=lambda: (text_of(status), f.log_panel.texts))
-            assert len(vehicle.fence.items) == 9 and vehicle.missions.items
+            assert len(vehicle.stored(FENCE_TYPE)) == 9 and vehicle.stored(MISSION_TYPE)
             assert any("fence 9 items; rally 2 points" in t for t in f.log_panel.texts)
     finally:
         link.stop()

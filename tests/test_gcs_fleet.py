@@ -1,4 +1,6 @@
-"""FleetLink: several vehicles on one GCS port, fake transport, fake time."""
+"""FleetLink: several real vehicles (in-process, distinct sysids) on one GCS port over a
+fake transport, on fake time or the wall clock: the link, the app and the headless
+`gcs vehicles`, `--sysid` and `gcs fly FLEET.yaml`."""
 
 from __future__ import annotations
 
@@ -18,17 +20,26 @@ from gcs.link.fleet_link import FleetLink
 from gcs.ui.app import GcsApp
 from tests.support.gcs_app_pilot import MISSIONS, SIZE, press, text_of, wait_until
 from tests.support.gcs_fake_links import FakeTransport, FleetTransport
-from tests.support.gcs_fakes import FakeVehicle
+from tests.support.gcs_real_vehicle import LinkVehicle, ideal_vehicle
 
 R = mavlink2
 SQUARE = "missions/square.yaml"
+FLY_SPEEDUP = 10.0
+"""Simulated seconds per wall second of the vehicles `gcs fly` flies (the square ~45 s)."""
+
+
+def vehicle_at(sysid: int, north_m: float = 0.0, east_m: float = 0.0, alt_m: float = 0.0,
+               speedup: float = 1.0) -> LinkVehicle:
+    """The real vehicle ``sysid`` at rest at (``north_m``, ``east_m``), ``alt_m`` up."""
+    return LinkVehicle(ideal_vehicle(north_m, east_m, alt_m), speedup, sysid)
 
 
 class FleetRig:
-    """A FleetLink and fake vehicles (sysids ``ids``) on one fake clock."""
+    """A FleetLink and real vehicles (sysids ``ids``, at ``at[sysid]`` = (north, east,
+    alt) m, else at home) on one fake clock."""
 
-    def __init__(self, ids=(1, 2, 3), tmp_path=None) -> None:
-        self.vehicles = {i: FakeVehicle(sysid=i) for i in ids}
+    def __init__(self, ids=(1, 2, 3), tmp_path=None, at=None) -> None:
+        self.vehicles = {i: vehicle_at(i, *(at or {}).get(i, ())) for i in ids}
         self.transport = FleetTransport(list(self.vehicles.values()))
         self.now = 0.0
         tlog = tmp_path / "fleet.tlog" if tmp_path is not None else None
@@ -45,6 +56,16 @@ class FleetRig:
             for v in list(self.transport.vehicles.values()):
                 v.step(self.now)
             self.fleet.step()
+
+    def until(self, predicate, limit_s: float = 20.0) -> None:
+        """Run (fake time) until ``predicate()``; fail after ``limit_s`` of it."""
+        end = self.now + limit_s
+        while not predicate():
+            assert self.now < end, "never happened"
+            self.run(0.01)
+
+    def armed(self) -> list[bool]:
+        return [v.vehicle.armed for v in self.vehicles.values()]
 
     def commands_to(self, sysid: int, command: int) -> list:
         return [m for m in self.vehicles[sysid].commands if m.command == command]
@@ -78,16 +99,16 @@ def test_each_vehicle_gets_its_own_gcs_heartbeat(rig):
 
 
 def test_commands_go_to_the_active_vehicle_only(rig):
-    rig.fleet.arm()
-    rig.run(0.2)
-    assert [v.armed for v in rig.vehicles.values()] == [True, False, False]
+    h = rig.fleet.arm()
+    rig.until(lambda: h.done)  # vehicle 1's ACK: after a stray ARM would have come
+    assert h.accepted and rig.armed() == [True, False, False]
     arm = R.MAV_CMD_COMPONENT_ARM_DISARM
     assert [m.target_system for m in rig.commands_to(1, arm)] == [1]
     rig.fleet.select(3)
     assert rig.fleet.active_sysid == 3
-    rig.fleet.arm()
-    rig.run(0.2)
-    assert [v.armed for v in rig.vehicles.values()] == [True, False, True]
+    h = rig.fleet.arm()
+    rig.until(lambda: h.done)
+    assert h.accepted and rig.armed() == [True, False, True]
     assert not rig.commands_to(2, arm)
     assert [m.target_system for m in rig.commands_to(3, arm)] == [3]
     assert any(isinstance(e, LogEvent) and e.text == "active vehicle: 3" for e in rig.events)
@@ -96,7 +117,7 @@ def test_commands_go_to_the_active_vehicle_only(rig):
 def test_upload_goes_to_the_chosen_vehicle_only(rig):
     rig.fleet.select(2)
     handle = rig.fleet.upload_mission(load_any_mission(SQUARE))
-    rig.run(1.0)
+    rig.until(lambda: handle.done)  # after a stray upload to another would have begun
     assert handle.ok, handle.error
     assert [bool(v.missions.items) for v in rig.vehicles.values()] == [False, True, False]
     assert rig.fleet.plan is not None and rig.fleet.vehicle(1).plan is None
@@ -107,9 +128,9 @@ def test_upload_goes_to_the_chosen_vehicle_only(rig):
 
 def test_to_all_sends_each_vehicle_its_own_command(rig):
     results = rig.fleet.for_all(lambda link: link.arm())
-    rig.run(0.3)
-    assert sorted(results) == [1, 2, 3]
-    assert all(v.armed for v in rig.vehicles.values())
+    rig.until(lambda: all(h.done for h in results.values()))
+    assert sorted(results) == [1, 2, 3] and all(h.accepted for h in results.values())
+    assert rig.armed() == [True, True, True]
     arm = R.MAV_CMD_COMPONENT_ARM_DISARM
     for sysid in (1, 2, 3):
         assert [m.target_system for m in rig.commands_to(sysid, arm)] == [sysid]
@@ -122,11 +143,13 @@ def test_a_late_vehicle_joins_and_gcs_heartbeats_do_not_count():
     r.run(0.3)
     other_gcs = R.MAVLink(None, srcSystem=250, srcComponent=190)
     v = r.vehicles[7]
+    sent_at = r.now
     v.outbox.append(v.parser.parse_buffer(other_gcs.heartbeat_encode(
         R.MAV_TYPE_GCS, R.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(other_gcs))[0])
-    r.run(0.1)
+    seven = r.fleet.vehicle(7)  # vehicle 7's next heartbeat comes after that one:
+    r.until(lambda: seven.state.last_heartbeat_s > sent_at)
     assert r.fleet.vehicles == (7,)
-    late = FakeVehicle(sysid=9)
+    late = vehicle_at(9)
     r.vehicles[9] = late
     r.transport.add(late)
     r.run(0.3)
@@ -136,7 +159,7 @@ def test_a_late_vehicle_joins_and_gcs_heartbeats_do_not_count():
 
 
 def test_one_vehicle_behaves_as_a_lone_link():
-    vehicle = FakeVehicle()
+    vehicle = LinkVehicle()
     transport = FakeTransport(vehicle)
     now = [0.0]
     fleet = FleetLink(transport=transport, clock=lambda: now[0])
@@ -152,8 +175,7 @@ def test_one_vehicle_behaves_as_a_lone_link():
 
 
 def test_tlog_holds_every_vehicle_and_tracks_split_by_sysid(tmp_path):
-    r = FleetRig(ids=(1, 2), tmp_path=tmp_path)
-    r.vehicles[2].pos_ned = (5.0, 0.0, 0.0)
+    r = FleetRig(ids=(1, 2), tmp_path=tmp_path, at={2: (5.0, 0.0)})
     r.run(0.5)
     r.fleet.stop()
     one = load_tlog_track(tmp_path / "fleet.tlog", sysid=1)
@@ -167,9 +189,9 @@ def test_tlog_holds_every_vehicle_and_tracks_split_by_sysid(tmp_path):
 
 @pytest.fixture
 def live_fleet():
-    """A started FleetLink over three FakeVehicles (sysids 1-3) it steps on the wall
-    clock, as three vehicles streaming to one GCS port."""
-    vehicles = [FakeVehicle(sysid=i, pos_ned=(float(i), 0.0, 0.0)) for i in (1, 2, 3)]
+    """A started FleetLink over three real vehicles (sysids 1-3, sysid m north) it
+    steps on the wall clock, as three vehicles streaming to one GCS port."""
+    vehicles = [vehicle_at(i, float(i)) for i in (1, 2, 3)]
     fleet = FleetLink(transport=FleetTransport(vehicles, clock=time.monotonic))
     fleet.start()
     yield {v.sysid: v for v in vehicles}, fleet
@@ -207,8 +229,8 @@ async def test_app_lists_three_vehicles_switches_and_uploads_to_the_chosen_one(l
         assert [bool(v.missions.items) for v in vehicles.values()] == [False, True, False]
         assert fleet.vehicle(2).plan is not None and fleet.vehicle(1).plan is None
         await press(app, pilot, "a")
-        await wait_until(pilot, lambda: vehicles[2].armed, "vehicle 2 armed")
-        assert not vehicles[1].armed and not vehicles[3].armed
+        await wait_until(pilot, lambda: vehicles[2].vehicle.armed, "vehicle 2 armed")
+        assert not vehicles[1].vehicle.armed and not vehicles[3].vehicle.armed
         await press(app, pilot, "L")  # land all: each vehicle gets its own NAV_LAND
         land = R.MAV_CMD_NAV_LAND
         await wait_until(pilot, lambda: all(
@@ -220,7 +242,7 @@ async def test_app_lists_three_vehicles_switches_and_uploads_to_the_chosen_one(l
 
 
 async def test_one_vehicle_shows_no_vehicle_list():
-    vehicle = FakeVehicle()
+    vehicle = LinkVehicle()
     fleet = FleetLink(transport=FleetTransport([vehicle], clock=time.monotonic))
     fleet.start()
     try:
@@ -236,7 +258,7 @@ async def test_one_vehicle_shows_no_vehicle_list():
             await wait_until(pilot, lambda: any(
                 m.command == disarm and m.param1 == 0 for m in vehicle.commands), "disarm")
             assert not any(m.command == disarm and m.param1 == 1 for m in vehicle.commands)
-            assert not vehicle.armed
+            assert not vehicle.vehicle.armed
     finally:
         fleet.stop()
 
@@ -246,8 +268,8 @@ async def test_one_vehicle_shows_no_vehicle_list():
 
 @pytest.fixture
 def fake_port(monkeypatch):
-    """`gcs` commands open a FleetLink over these FakeVehicles (wall clock), not UDP."""
-    vehicles: list[FakeVehicle] = []
+    """`gcs` commands open a FleetLink over these real vehicles (wall clock), not UDP."""
+    vehicles: list[LinkVehicle] = []
 
     def open_fake(url, tlog, key):
         link = FleetLink(url, transport=FleetTransport(vehicles, clock=time.monotonic),
@@ -264,14 +286,14 @@ def fake_port(monkeypatch):
 
 
 def test_gcs_vehicles_lists_what_it_hears(fake_port, capsys):
-    fake_port += [FakeVehicle(sysid=i, pos_ned=(float(i), 2.0, -1.0)) for i in (3, 1, 2)]
+    fake_port += [vehicle_at(i, float(i), 2.0, 1.0) for i in (3, 1, 2)]  # on 1 m stands
     assert main(["vehicles", "--listen-s", "1.5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     rows = out["vehicles"]
     assert [r["sysid"] for r in rows] == [1, 2, 3]
     assert all(r["mode"] == "STABILIZE" and r["armed"] is False for r in rows)
     assert rows[1]["pos_ned"] == [2.0, 2.0, -1.0] and rows[1]["alt_m"] == 1.0
-    fake_port[:] = [FakeVehicle(sysid=i) for i in (3, 1, 2)]
+    fake_port[:] = [vehicle_at(i) for i in (3, 1, 2)]
     assert main(["vehicles", "--listen-s", "1.5"]) == 0
     table = capsys.readouterr().out.splitlines()
     assert table[0].split()[:3] == ["sysid", "mode", "armed"] and len(table) == 4
@@ -284,10 +306,10 @@ def test_gcs_vehicles_without_any_is_an_error(fake_port, capsys):
 
 
 def test_upload_with_sysid_goes_to_that_vehicle(fake_port, capsys):
-    fake_port += [FakeVehicle(sysid=i) for i in (1, 2, 3)]
+    fake_port += [vehicle_at(i) for i in (1, 2, 3)]
     assert main(["upload", SQUARE, "--sysid", "3"]) == 0, capsys.readouterr().err
     assert [bool(v.missions.items) for v in fake_port] == [False, False, True]
-    fake_port[:] = [FakeVehicle(sysid=i) for i in (1, 2, 3)]
+    fake_port[:] = [vehicle_at(i) for i in (1, 2, 3)]
     assert main(["upload", SQUARE, "--sysid", "9", "--connect-timeout", "1.5"]) == 2
     err = capsys.readouterr().err
     assert "no heartbeat from vehicle sysid 9" in err and "vehicles heard: 1, 2, 3" in err
@@ -304,7 +326,7 @@ def fleet_file(tmp_path, offsets=(0.0, 0.5, 1.0)) -> str:
 
 
 def test_gcs_fly_flies_a_fleet_file(fake_port, tmp_path, capsys):
-    fake_port += [FakeVehicle(sysid=i, finish_after_s=1.0) for i in (1, 2, 3)]
+    fake_port += [vehicle_at(i, speedup=FLY_SPEEDUP) for i in (1, 2, 3)]
     tlog = tmp_path / "fleet.tlog"
     code = main(["fly", fleet_file(tmp_path), "--json", "--tlog", str(tlog)])
     captured = capsys.readouterr()
@@ -315,12 +337,17 @@ def test_gcs_fly_flies_a_fleet_file(fake_port, tmp_path, capsys):
     assert all(v["completed"] and v["mission"] == "square" for v in out["vehicles"])
     assert [v["start_offset_s"] for v in out["vehicles"]] == [0.0, 0.5, 1.0]
     assert all(len(v.missions.items) == 7 for v in fake_port)
+    # Each starts its offset of vehicle seconds after the first start, not before (less
+    # 0.05 s for the GCS's estimate of the vehicles' clocks); later by the GCS's polling
+    # (0.02 s of wall time, 0.2 s of vehicle time here) and the machine's load: up to one
+    # wall second allowed.
     starts = [v.mission_starts[0] for v in fake_port]
-    assert starts[1] - starts[0] >= 0.5 - 0.05 and starts[2] - starts[1] >= 0.5 - 0.05
+    for start, offset in zip(starts[1:], (0.5, 1.0), strict=True):
+        assert offset - 0.05 <= start - starts[0] <= offset + FLY_SPEEDUP * 1.0, starts
 
 
 def test_fleet_errors_before_anything_is_sent(fake_port, tmp_path, capsys):
-    fake_port += [FakeVehicle(sysid=i) for i in (1, 2)]
+    fake_port += [vehicle_at(i) for i in (1, 2)]
     bad = tmp_path / "bad.yaml"
     bad.write_text("vehicles:\n  - {sysid: 1, mission: missing.yaml}\n")
     assert main(["fly", str(bad)]) == 2

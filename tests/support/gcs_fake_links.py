@@ -1,28 +1,44 @@
-"""Fakes around a real or a fake link for the ground-station tests: transports that hand
-a link's packets to scripted vehicles (``tests.support.gcs_fakes.FakeVehicle``) on the
-test's fake time or a live clock, one vehicle or several on one port, and ``FakeLink``,
-the link surface the app uses, recording calls."""
+"""In-memory transports and a fake link for the ground-station tests: transports that
+hand a link's packets to in-process vehicles (the real one,
+``tests.support.gcs_real_vehicle.LinkVehicle``, or the scripted
+``tests.support.gcs_fakes.FakeVehicle``) on the test's fake time or a live clock, one
+vehicle or several on one port, and ``FakeLink``, the link surface the app uses,
+recording calls (for app tests that play link events themselves)."""
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from types import SimpleNamespace
+from typing import Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from gcs.link.events import SnapshotEvent
 from gcs.protocol.vehicle_state import Snapshot
-from tests.support.gcs_fakes import FakeVehicle
 
 R = mavlink2
 
 
+class PipeVehicle(Protocol):
+    """What a transport needs of an in-process vehicle: the messages it sent (decoded as
+    the wire delivers them), a packet from the GCS at GCS time ``now`` (s), a step of
+    its clock to ``now``, and its sysid."""
+
+    outbox: list[R.MAVLink_message]
+    sysid: int
+
+    def deliver(self, buf: bytes, now: float) -> None: ...
+
+    def step(self, now: float) -> None: ...
+
+
 class FakeTransport:
-    """UdpLinks' interface over an in-memory pipe to a FakeVehicle; ``now`` is set by the
+    """UdpLinks' interface over an in-memory pipe to one vehicle; ``now`` is set by the
     test before each ``step`` so the vehicle sees the GCS's time."""
 
-    def __init__(self, vehicle: FakeVehicle) -> None:
+    def __init__(self, vehicle: PipeVehicle) -> None:
         self.vehicle = vehicle
         self.now = 0.0
         self.sent: list[R.MAVLink_message] = []
@@ -63,7 +79,7 @@ class LiveTransport(FakeTransport):
     under the link's lock) first steps the vehicle to ``clock()``. A VehicleLink thread
     on the same clock then drives both, for app tests on the real link."""
 
-    def __init__(self, vehicle: FakeVehicle, clock: Callable[[], float] = time.monotonic
+    def __init__(self, vehicle: PipeVehicle, clock: Callable[[], float] = time.monotonic
                  ) -> None:
         super().__init__(vehicle)
         self.clock = clock
@@ -75,12 +91,13 @@ class LiveTransport(FakeTransport):
 
 
 class FleetTransport:
-    """UdpLinks' interface over in-memory pipes to several FakeVehicles (different
-    sysids), each its own peer ``("vehicle", sysid)``, as vehicles sending from their own
+    """UdpLinks' interface over in-memory pipes to several vehicles (different sysids),
+    each its own peer ``("vehicle", sysid)``, as vehicles sending from their own
     sockets to one GCS port. ``now`` is set by the test (or ``clock`` steps the vehicles
-    on each ``receive``, as LiveTransport does); ``sent`` holds (peer, message)."""
+    on each ``receive``, as LiveTransport does); ``sent`` holds (peer, message).
+    Vehicles may come (``add``) and go (``remove``) while a link's thread uses it."""
 
-    def __init__(self, vehicles: list[FakeVehicle],
+    def __init__(self, vehicles: list[PipeVehicle],
                  clock: Callable[[], float] | None = None) -> None:
         self.vehicles = {("vehicle", v.sysid): v for v in vehicles}
         self.clock = clock
@@ -90,40 +107,56 @@ class FleetTransport:
         self._known: list[tuple[str, int]] = []
         self._mavs = {p: R.MAVLink(None, srcSystem=255, srcComponent=190)
                       for p in self.vehicles}
+        self._lock = threading.RLock()
 
-    def add(self, vehicle: FakeVehicle) -> None:
+    def add(self, vehicle: PipeVehicle) -> None:
         """Another vehicle starts sending."""
         peer = ("vehicle", vehicle.sysid)
-        self.vehicles[peer] = vehicle
-        self._mavs[peer] = R.MAVLink(None, srcSystem=255, srcComponent=190)
+        with self._lock:
+            self.vehicles[peer] = vehicle
+            self._mavs[peer] = R.MAVLink(None, srcSystem=255, srcComponent=190)
+
+    def remove(self, vehicle: PipeVehicle) -> None:
+        """A vehicle is gone (powered off): nothing more from it, nothing reaches it."""
+        peer = ("vehicle", vehicle.sysid)
+        with self._lock:
+            del self.vehicles[peer], self._mavs[peer]
+            if peer in self._known:
+                self._known.remove(peer)
 
     @property
     def peers(self) -> tuple[tuple[str, int], ...]:
-        return tuple(self._known)
+        with self._lock:
+            return tuple(self._known)
 
     def receive(self) -> list[tuple[tuple[str, int], R.MAVLink_message]]:
-        if self.clock is not None:
-            self.now = self.clock()
-            for v in self.vehicles.values():
-                v.step(self.now)
-        out = []
-        for peer, v in self.vehicles.items():
-            msgs, v.outbox = v.outbox, []
-            if msgs and peer not in self._known:
-                self._known.append(peer)
-            out += [(peer, m) for m in msgs]
-        return out
+        with self._lock:
+            if self.clock is not None:
+                self.now = self.clock()
+                for v in self.vehicles.values():
+                    v.step(self.now)
+            out = []
+            for peer, v in self.vehicles.items():
+                msgs, v.outbox = v.outbox, []
+                if msgs and peer not in self._known:
+                    self._known.append(peer)
+                out += [(peer, m) for m in msgs]
+            return out
 
     def send(self, peer: tuple[str, int], msg: R.MAVLink_message) -> bool:
-        mav = self._mavs[peer]
-        buf = msg.pack(mav)
-        mav.seq = (mav.seq + 1) % 256
-        self.sent.append((peer, msg))
-        self.vehicles[peer].deliver(buf, self.now)
-        return True
+        with self._lock:
+            if peer not in self.vehicles:
+                return False  # gone
+            mav = self._mavs[peer]
+            buf = msg.pack(mav)
+            mav.seq = (mav.seq + 1) % 256
+            self.sent.append((peer, msg))
+            self.vehicles[peer].deliver(buf, self.now)
+            return True
 
     def broadcast(self, msg: R.MAVLink_message) -> int:
-        return sum(self.send(p, msg) for p in self._known)
+        with self._lock:
+            return sum(self.send(p, msg) for p in self._known)
 
     def close(self) -> None:
         self.closed = True

@@ -1,25 +1,30 @@
-"""Fakes for the ground-station tests: the scripted vehicle (heartbeat, telemetry, commands,
-mission and parameter servers from ``autopilot.mavlink``), on the test's fake time. The
-transports that carry its packets to a link, and a fake link for the app, are
-``tests.support.gcs_fake_links``."""
+"""The scripted vehicle of the ground-station link tests (``FakeVehicle``), on the test's
+fake time: a fake, for what the real vehicle cannot be made to do (lose every Nth packet
+or one PARAM_VALUE, refuse or ignore any command, fall silent, restart its clock, jump
+to a mission item, fly a guided leg as commanded). Its mission, fence and rally store
+and its parameter server are the vehicle's own (``autopilot.mavlink``), its modes,
+parameters, controller labels, identity and texts the autopilot's. Tests of what the
+real vehicle does use ``tests.support.gcs_real_vehicle``; the transports that carry a
+vehicle's packets to a link are ``tests.support.gcs_fake_links``."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import astuple, dataclass, field
+from functools import cache
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.control import registry
 from autopilot.control.gains import default_gains
+from autopilot.flight.flight import Flight
 from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.param_spec import ParamSpec
 from autopilot.mavlink.params_table import param_specs
-from autopilot.mission.areas import FenceError
-from autopilot.mission.fence import fence_from_mav_items, rally_from_mav_items
-from autopilot.mission.mav_item import MavItem
+from autopilot.mavlink.vehicle_identity import MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_TYPE_TRICOPTER
 from autopilot.mission.model import Home
-from autopilot.mission.wire import decode_item, item_to_message
+from autopilot.vehicle.modes import Mode
+from autopilot.vehicle.vehicle import Vehicle
 
 R = mavlink2
 FAKE_PARAMS = ("CTRL_TYPE", "PID_X_KP", "PID_X_KD", "WPNAV_SPEED")
@@ -27,6 +32,13 @@ FAKE_PARAMS = ("CTRL_TYPE", "PID_X_KP", "PID_X_KD", "WPNAV_SPEED")
 cm/s), in this order."""
 LABELS = {c.ctrl_type: c.label for c in registry.CONTROLLERS}
 """CTRL_TYPE -> the label the vehicle announces ('Controller: <LABEL>')."""
+MODES = {m.name: int(m) for m in Mode}
+"""Mode name -> ArduCopter custom_mode, the vehicle's table (``autopilot.vehicle.modes``)."""
+HOME = astuple(Home())
+"""The vehicle's default home (lat deg, lon deg, alt m AMSL)."""
+SCRIPTED_REFUSAL = "PreArm: test refusal"
+"""What FakeVehicle says when it refuses a command by script (``refuse``): no real
+vehicle's text, as no real vehicle refuses a command for no reason."""
 
 
 def real_specs(names: tuple[str, ...] = FAKE_PARAMS) -> list[ParamSpec]:
@@ -37,70 +49,12 @@ def real_specs(names: tuple[str, ...] = FAKE_PARAMS) -> list[ParamSpec]:
 
 
 SPECS = real_specs()
-FENCE_AND_RALLY = (R.MAV_PROTOCOL_CAPABILITY_MISSION_INT | R.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                   | R.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
-                   | R.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
-"""AUTOPILOT_VERSION.capabilities of an ArduCopter that stores fences and rally points."""
 
 
-@dataclass
-class TypedStore:
-    """One mission_type's store (fence 1 or rally 2) as ArduCopter keeps it: COUNT,
-    REQUEST_INT/ITEM_INT, ACK upload (validated whole: a bad fence is refused with
-    MAV_MISSION_INVALID and the stored one kept), REQUEST_LIST/REQUEST_INT download,
-    CLEAR_ALL. No retries: the fake link loses nothing."""
-
-    mission_type: int
-    items: tuple[MavItem, ...] = ()
-    uploads: int = 0
-    refuse: int | None = None  # a MAV_MISSION_RESULT to answer every upload with
-    _incoming: list[MavItem] | None = None
-    _count: int = 0
-    _client: tuple[int, int] = (0, 0)
-
-    def handle(self, mav: R.MAVLink, msg: R.MAVLink_message, home: Home
-               ) -> list[R.MAVLink_message]:
-        kind, client = msg.get_type(), (msg.get_srcSystem(), msg.get_srcComponent())
-        if kind == "MISSION_COUNT":
-            self._client, self._count, self._incoming = client, msg.count, []
-            if msg.count == 0:
-                return [self._commit(mav, home)]
-            return [mav.mission_request_int_encode(*client, 0, self.mission_type)]
-        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self._incoming is not None:
-            if msg.seq != len(self._incoming) or client != self._client:
-                return []
-            self._incoming.append(decode_item(msg))
-            if len(self._incoming) < self._count:
-                return [mav.mission_request_int_encode(*client, len(self._incoming),
-                                                       self.mission_type)]
-            return [self._commit(mav, home)]
-        if kind == "MISSION_REQUEST_LIST":
-            return [mav.mission_count_encode(*client, len(self.items), self.mission_type)]
-        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and msg.seq < len(self.items):
-            out = item_to_message(mav, self.items[msg.seq], client)
-            out.mission_type = self.mission_type
-            return [out]
-        if kind == "MISSION_CLEAR_ALL":
-            self.items = ()
-            return [mav.mission_ack_encode(*client, R.MAV_MISSION_ACCEPTED, self.mission_type)]
-        return []
-
-    def _commit(self, mav: R.MAVLink, home: Home) -> R.MAVLink_message:
-        items = [replace(it, seq=i, mission_type=self.mission_type)
-                 for i, it in enumerate(self._incoming or [])]
-        self._incoming = None
-        if self.refuse is not None:
-            return mav.mission_ack_encode(*self._client, self.refuse, self.mission_type)
-        try:
-            (fence_from_mav_items if self.mission_type == 1 else rally_from_mav_items)(
-                items, home)
-        except FenceError:
-            return mav.mission_ack_encode(*self._client, R.MAV_MISSION_INVALID,
-                                          self.mission_type)
-        self.items, self.uploads = tuple(items), self.uploads + 1
-        return mav.mission_ack_encode(*self._client, R.MAV_MISSION_ACCEPTED, self.mission_type)
-
-MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9}
+@cache
+def no_mission_refusal() -> str:
+    """What the vehicle says to MISSION_START without a mission (asked of a real one)."""
+    return Vehicle(Flight(), Home()).start_mission(0.0).text
 
 
 @dataclass
@@ -108,13 +62,16 @@ class FakeVehicle:
     """A scripted ArduCopter-like vehicle (``sysid``, default 1; compid 1) on fake time.
 
     ``speedup`` maps GCS seconds to vehicle seconds. ``refuse`` maps a command id to the
-    MAV_RESULT it answers (with a STATUSTEXT saying why); ``silent`` commands get no ACK.
-    As the autopilot's vehicle: ``prearm`` (non-empty) refuses arming with DENIED and then
-    the STATUSTEXT 'PreArm: <prearm>' (the reason trails the ACK), MISSION_START without
-    a mission is DENIED ('Mission start refused: no mission'), and armed in AUTO with a
-    mission it flies: it climbs to ``climb_to_m``, MISSION_CURRENT says ACTIVE and
-    EXTENDED_SYS_STATE IN_AIR (both sent when they change). With ``finish_after_s``,
-    that many vehicle seconds into the mission it is at its last item, lands and disarms.
+    MAV_RESULT it answers (with the STATUSTEXT ``SCRIPTED_REFUSAL``); ``silent`` commands
+    get no ACK. As the autopilot's vehicle: ``prearm`` (non-empty) refuses arming with
+    DENIED and then the STATUSTEXT 'PreArm: <prearm>' (the reason trails the ACK, in the
+    format of ``Vehicle.arm``), MISSION_START without a mission is DENIED with the real
+    vehicle's text (``no_mission_refusal``), and armed in AUTO with a mission it flies:
+    it climbs to ``climb_to_m``, MISSION_CURRENT says ACTIVE and EXTENDED_SYS_STATE
+    IN_AIR (both sent when they change). With ``finish_after_s``, that many vehicle
+    seconds into the mission it is at its last item, lands and disarms. Missions, fences
+    and rally points go to the vehicle's MissionServer (fences decoded about ``home``);
+    AUTOPILOT_VERSION is sent, with ``capabilities``, only if those are given.
     """
 
     speedup: float = 1.0
@@ -128,7 +85,7 @@ class FakeVehicle:
     drop_param_index: int | None = None
     alive: bool = True
     announce: bool = True
-    home: tuple[float, float, float] | None = (47.397742, 8.545594, 488.0)
+    home: tuple[float, float, float] | None = HOME
     prearm: str = ""
     climb_to_m: float = 3.0
     in_air: bool = False
@@ -140,9 +97,8 @@ class FakeVehicle:
     def __post_init__(self) -> None:
         self.mav = R.MAVLink(None, srcSystem=self.sysid, srcComponent=1)
         self.parser = R.MAVLink(None)
-        self.missions = MissionServer(sysid=self.sysid)
-        self.fence = TypedStore(1)
-        self.rally = TypedStore(2)
+        self.missions = MissionServer(sysid=self.sysid,
+                                      home=Home(*(self.home or HOME)))
         self.params = ParamServer(SPECS, sysid=self.sysid, on_change=self._param_changed)
         self.outbox: list[R.MAVLink_message] = []
         self.received: list[R.MAVLink_message] = []
@@ -186,14 +142,8 @@ class FakeVehicle:
 
     def handle(self, msg: R.MAVLink_message, now: float) -> None:
         kind = msg.get_type()
-        store = self._typed_store(msg)
-        if store is not None:
-            lat, lon, alt = self.home or (47.397742, 8.545594, 488.0)
-            for reply in store.handle(self.mav, msg, Home(lat, lon, alt)):
-                self.emit(reply)
-        else:
-            for _peer, reply in self.missions.handle(msg, now, "gcs"):
-                self.emit(reply)
+        for _peer, reply in self.missions.handle(msg, now, "gcs"):
+            self.emit(reply)
         for reply in self.params.handle(msg, now):
             self.emit(reply)
         if kind == "COMMAND_LONG":
@@ -201,26 +151,15 @@ class FakeVehicle:
             self._command(msg, now)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self.targets.append(msg)
-            if self.custom_mode == MODES["GUIDED"]:
+            if self.custom_mode == Mode.GUIDED:
                 self.pos_ned = (msg.x, msg.y, msg.z)
         elif kind == "MISSION_SET_CURRENT":
             self.set_seq(msg.seq)
 
-    def _typed_store(self, msg: R.MAVLink_message) -> TypedStore | None:
-        """The fence or rally store a mission message is for (None: the mission server)."""
-        if not msg.get_type().startswith("MISSION_") or self.capabilities is None:
-            return None
-        mtype = getattr(msg, "mission_type", 0)
-        bits = {1: R.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,
-                2: R.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY}
-        if mtype not in bits or not self.capabilities & bits[mtype]:
-            return None
-        return self.fence if mtype == 1 else self.rally
-
     @property
     def flying_mission(self) -> bool:
         """Armed in AUTO with a mission: flying it."""
-        return self.armed and self.custom_mode == MODES["AUTO"] and bool(self.missions.items)
+        return self.armed and self.custom_mode == Mode.AUTO and bool(self.missions.items)
 
     def mission_state(self) -> int:
         """MISSION_CURRENT.mission_state."""
@@ -234,7 +173,7 @@ class FakeVehicle:
         if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM and msg.param1 == 1.0 and self.prearm:
             return f"PreArm: {self.prearm}"
         if cmd == R.MAV_CMD_MISSION_START and not self.missions.items:
-            return "Mission start refused: no mission"
+            return no_mission_refusal()
         return ""
 
     def _command(self, msg: R.MAVLink_message, now: float) -> None:
@@ -249,19 +188,20 @@ class FakeVehicle:
             self.emit(self.mav.statustext_encode(R.MAV_SEVERITY_WARNING, why.encode()))
             return
         if result != R.MAV_RESULT_ACCEPTED:
-            self.emit(self.mav.statustext_encode(R.MAV_SEVERITY_CRITICAL, b"PreArm: test refusal"))
+            self.emit(self.mav.statustext_encode(R.MAV_SEVERITY_CRITICAL,
+                                                 SCRIPTED_REFUSAL.encode()))
         elif cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
             self.armed = msg.param1 == 1.0
             self.in_air = self.in_air and self.armed
         elif cmd == R.MAV_CMD_DO_SET_MODE:
             self.custom_mode = int(msg.param2)
         elif cmd == R.MAV_CMD_MISSION_START:
-            self.custom_mode = MODES["AUTO"]
+            self.custom_mode = int(Mode.AUTO)
             self.set_seq(0)
-        elif cmd == 224:  # DO_SET_MISSION_CURRENT
+        elif cmd == R.MAV_CMD_DO_SET_MISSION_CURRENT:
             self.set_seq(int(msg.param1))
         elif cmd == R.MAV_CMD_NAV_LAND:
-            self.custom_mode = MODES["LAND"]
+            self.custom_mode = int(Mode.LAND)
         elif (cmd == R.MAV_CMD_REQUEST_MESSAGE and self.capabilities is not None
               and int(msg.param1) == R.MAVLINK_MSG_ID_AUTOPILOT_VERSION):
             self.emit(self.mav.autopilot_version_encode(
@@ -316,7 +256,7 @@ class FakeVehicle:
             base = R.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
                 R.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             self.emit(self.mav.heartbeat_encode(
-                R.MAV_TYPE_TRICOPTER, R.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.custom_mode,
+                MAV_TYPE_TRICOPTER, MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.custom_mode,
                 R.MAV_STATE_ACTIVE if self.armed else R.MAV_STATE_STANDBY))
         self._send_status()
         if vt >= self._next_pos:
