@@ -1,11 +1,12 @@
 """The scripted vehicle of the ground-station link tests (``FakeVehicle``), on the test's
-fake time: a fake, for what the real vehicle cannot be made to do (lose every Nth packet
-or one PARAM_VALUE, refuse or ignore any command, fall silent, restart its clock, jump
-to a mission item, fly a guided leg as commanded). Its mission, fence and rally store
+fake time: a fake, for what the real vehicle cannot be made to do (refuse any command
+with any MAV_RESULT and no reason, or never answer it; lose every Nth packet or one
+PARAM_VALUE; fall silent; jump to a mission item). Its mission, fence and rally store
 and its parameter server are the vehicle's own (``autopilot.mavlink``), its modes,
 parameters, controller labels, identity and texts the autopilot's. Tests of what the
-real vehicle does use ``tests.support.gcs_real_vehicle``; the transports that carry a
-vehicle's packets to a link are ``tests.support.gcs_fake_links``."""
+real vehicle does use it (``tests.support.gcs_real_vehicle``,
+``tests.support.gcs_link_rig.VehicleRig``); the transports that carry a vehicle's
+packets to a link are ``tests.support.gcs_fake_links``."""
 
 from __future__ import annotations
 
@@ -32,13 +33,8 @@ FAKE_PARAMS = ("CTRL_TYPE", "PID_X_KP", "PID_X_KD", "WPNAV_SPEED")
 cm/s), in this order."""
 LABELS = {c.ctrl_type: c.label for c in registry.CONTROLLERS}
 """CTRL_TYPE -> the label the vehicle announces ('Controller: <LABEL>')."""
-MODES = {m.name: int(m) for m in Mode}
-"""Mode name -> ArduCopter custom_mode, the vehicle's table (``autopilot.vehicle.modes``)."""
 HOME = astuple(Home())
 """The vehicle's default home (lat deg, lon deg, alt m AMSL)."""
-SCRIPTED_REFUSAL = "PreArm: test refusal"
-"""What FakeVehicle says when it refuses a command by script (``refuse``): no real
-vehicle's text, as no real vehicle refuses a command for no reason."""
 
 
 def real_specs(names: tuple[str, ...] = FAKE_PARAMS) -> list[ParamSpec]:
@@ -62,7 +58,8 @@ class FakeVehicle:
     """A scripted ArduCopter-like vehicle (``sysid``, default 1; compid 1) on fake time.
 
     ``speedup`` maps GCS seconds to vehicle seconds. ``refuse`` maps a command id to the
-    MAV_RESULT it answers (with the STATUSTEXT ``SCRIPTED_REFUSAL``); ``silent`` commands
+    MAV_RESULT it answers, without a STATUSTEXT (the real vehicle refuses only with
+    DENIED and says why; a scripted refusal has no reason to give); ``silent`` commands
     get no ACK. As the autopilot's vehicle: ``prearm`` (non-empty) refuses arming with
     DENIED and then the STATUSTEXT 'PreArm: <prearm>' (the reason trails the ACK, in the
     format of ``Vehicle.arm``), MISSION_START without a mission is DENIED with the real
@@ -187,10 +184,15 @@ class FakeVehicle:
                                                   msg.get_srcSystem(), msg.get_srcComponent()))
             self.emit(self.mav.statustext_encode(R.MAV_SEVERITY_WARNING, why.encode()))
             return
-        if result != R.MAV_RESULT_ACCEPTED:
-            self.emit(self.mav.statustext_encode(R.MAV_SEVERITY_CRITICAL,
-                                                 SCRIPTED_REFUSAL.encode()))
-        elif cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
+        if result == R.MAV_RESULT_ACCEPTED:  # (refused by script: nothing done or said)
+            self._execute(msg)
+        self.emit(self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(),
+                                              msg.get_srcComponent()))
+
+    def _execute(self, msg: R.MAVLink_message) -> None:
+        """What an accepted command does."""
+        cmd = msg.command
+        if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
             self.armed = msg.param1 == 1.0
             self.in_air = self.in_air and self.armed
         elif cmd == R.MAV_CMD_DO_SET_MODE:
@@ -211,8 +213,6 @@ class FakeVehicle:
             self.emit(self.mav.home_position_encode(
                 int(lat * 1e7), int(lon * 1e7), int(alt * 1000), 0.0, 0.0, 0.0,
                 [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0))
-        self.emit(self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(),
-                                              msg.get_srcComponent()))
 
     def _param_changed(self, name: str, value: float) -> None:
         """Announce a new controller as the vehicle does: 'Controller: <LABEL>'."""

@@ -1,39 +1,35 @@
 """The real vehicle for the ground-station tests, in-process: ``LinkVehicle`` is a
 ``tests.support.gcs_protocol_vehicle.ProtocolVehicle`` (a ``Vehicle`` behind the real
-VehicleProtocol and parameter server) with what the tests read of it: the commands it
-got, the mission, fence and rally items it stores, when it started flying its mission.
+VehicleProtocol and parameter server) with what the tests read of it: the mission,
+fence and rally items it stores, when it started flying its mission.
 ``FaultyVehicle`` adds the faults a real vehicle cannot be made to have (a fake, built on
 the real one), and ``Rig`` puts a VehicleLink and one of them on one fake clock.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.flight import warmup
-from autopilot.flight.flight import Flight
 from autopilot.mavlink.mission_server import MissionServer
 from autopilot.mission.mav_item import MavItem
 from autopilot.mission.model import Home
 from autopilot.vehicle.mission import MissionState
 from autopilot.vehicle.modes import Mode
 from autopilot.vehicle.vehicle import Vehicle
-from gcs.link.events import LogEvent
-from gcs.link.vehicle_link import VehicleLink
 from tests.support.gcs_fake_links import FakeTransport
+from tests.support.gcs_link_rig import LinkRig, on_ground
 from tests.support.gcs_protocol_vehicle import ProtocolVehicle
-
-Message = mavlink2.MAVLink_message
 
 
 def ideal_vehicle(north_m: float = 0.0, east_m: float = 0.0, alt_m: float = 0.0,
                   home: Home | None = None) -> Vehicle:
-    """A disarmed vehicle in STABILIZE at rest (ideal sensing, the paper plant) at
-    ``north_m``, ``east_m`` and ``alt_m`` above ``home`` (m; above 0 it stands on
-    something: at rest nothing moves it)."""
-    v = Vehicle(Flight(plant="paper"), home or Home())
+    """A disarmed vehicle in STABILIZE at rest (ideal sensing, the paper plant:
+    ``tests.support.gcs_link_rig.on_ground``) at ``north_m``, ``east_m`` and ``alt_m``
+    above ``home`` (m; above 0 it stands on something: at rest nothing moves it)."""
+    v = on_ground(home)
     v.flight.place(north_m, east_m, alt_m, 0.0)
     return v
 
@@ -64,11 +60,6 @@ class LinkVehicle(ProtocolVehicle):
     def stored(self, mission_type: int) -> tuple[MavItem, ...]:
         """The items stored of ``mission_type`` (0 mission, 1 fence, 2 rally)."""
         return self.proto.missions.stored[mission_type]
-
-    @property
-    def commands(self) -> list[Message]:
-        """The COMMAND_LONGs it got, in order (retries too)."""
-        return [m for m in self.received if m.get_type() == "COMMAND_LONG"]
 
     @property
     def flying_mission(self) -> bool:
@@ -141,37 +132,11 @@ class FaultyVehicle(LinkVehicle):
             count.mission_type))])
 
 
-class Rig:
-    """A VehicleLink and a real vehicle (a LinkVehicle, default ``LinkVehicle()``) on
-    one fake clock (s); ``tmp_path``: the link's .tlog goes there."""
+class Rig(LinkRig):
+    """A VehicleLink and a real vehicle (a LinkVehicle, default ``LinkVehicle()``) over a
+    FakeTransport on one fake clock (``tests.support.gcs_link_rig.LinkRig``: ``run``,
+    ``until``, ``logs``); ``tmp_path``: the link's .tlog goes there."""
 
     def __init__(self, vehicle: LinkVehicle | None = None, tmp_path=None) -> None:
-        self.vehicle = vehicle if vehicle is not None else LinkVehicle()
-        self.transport = FakeTransport(self.vehicle)
-        self.now = 0.0
-        tlog = tmp_path / "t.tlog" if tmp_path is not None else None
-        self.link = VehicleLink(transport=self.transport, tlog_path=tlog,
-                                clock=lambda: self.now, wall_clock=lambda: 1.7e9 + self.now)
-        self.events: list = []
-        self.link.subscribe(self.events.append)
-
-    def run(self, seconds: float, dt: float = 0.01) -> None:
-        end = self.now + seconds
-        while self.now < end - 1e-9:
-            self.now = round(self.now + dt, 9)
-            self.transport.now = self.now
-            self.vehicle.step(self.now)
-            self.link.step()
-
-    def until(self, predicate: Callable[[], bool], limit_s: float = 20.0) -> None:
-        """Run (fake time) until ``predicate()``; fail after ``limit_s`` of it."""
-        end = self.now + limit_s
-        while not predicate():
-            assert self.now < end, "never happened"
-            self.run(0.01)
-
-    def logs(self) -> list[str]:
-        return [e.text for e in self.events if isinstance(e, LogEvent)]
-
-    def logs_with_levels(self) -> list[tuple[str, str]]:
-        return [(e.level, e.text) for e in self.events if isinstance(e, LogEvent)]
+        vehicle = vehicle if vehicle is not None else LinkVehicle()
+        super().__init__(vehicle, FakeTransport(vehicle), tmp_path)
