@@ -5,10 +5,13 @@ vehicle's home, and the guided legs (Lissajous curves) the GCS streams as it fli
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from autopilot.mission.areas import FenceCircle, Geofence
 from autopilot.mission.interchange import load_any_mission
 from autopilot.mission.items.lissajous import Lissajous
 from autopilot.mission.items.takeoff import Takeoff
@@ -187,3 +190,46 @@ def test_guided_leg_stops_when_the_pilot_takes_over(tmp_path):
     r.until(lambda: land.done and not r.ap.armed, dt=0.002)  # down, disarmed
     assert land.accepted and r.link.runner.state == "aborted"
     assert len(r.vehicle.targets) == count
+
+
+# ---- fly mission refused: the vehicle's reason, as arm-and-start gives it ---------------
+
+def _warnings_after(r: VehicleRig, t: float) -> list[str]:
+    """The vehicle's warning (or worse) STATUSTEXTs the link heard from GCS time ``t`` on."""
+    return [m.text for s, m in r.transport.heard if s >= t and m.get_type() == "STATUSTEXT"
+            and m.severity <= R.MAV_SEVERITY_WARNING]
+
+
+def test_fly_mission_refused_auto_says_the_vehicles_reason(rig):
+    """The real vehicle refuses AUTO without a mission, and says why after its ACK."""
+    t = rig.now
+    done = rig.link.fly_mission()
+    rig.until(lambda: done.done)
+    assert not done.accepted and done.result == R.MAV_RESULT_DENIED
+    (why,) = _warnings_after(rig, t)
+    assert why == "Mode change to AUTO refused: no mission"
+    assert done.message == f"fly mission: not started: mode AUTO refused (DENIED): {why}"
+    assert rig.logs().count(done.message) == 1
+    rig.settle()
+    assert R.MAV_CMD_COMPONENT_ARM_DISARM not in [m.command for m in rig.vehicle.commands]
+    assert not rig.ap.armed and rig.ap.mode == Mode.STABILIZE
+
+
+def test_fly_mission_refused_arm_says_the_vehicles_reason(rig):
+    """In an exclusion circle of its enabled fence the vehicle takes AUTO, then refuses to
+    arm (its PreArm text trailing the ACK)."""
+    fenced = replace(_square(), fence=Geofence(circles=(FenceCircle(0.0, 0.0, 5.0, False),)))
+    up = rig.link.upload_mission(fenced)
+    rig.until(lambda: up.done)
+    on = rig.link.set_param("FENCE_ENABLE", 1)
+    rig.until(lambda: on.done)
+    assert up.ok and on.accepted
+    t = rig.now
+    done = rig.link.fly_mission()
+    rig.until(lambda: done.done)
+    assert not done.accepted and done.result == R.MAV_RESULT_DENIED
+    (why,) = _warnings_after(rig, t)
+    assert why.startswith("PreArm:")
+    assert done.message == f"fly mission: not started: arm refused (DENIED): {why}"
+    assert rig.logs().count(done.message) == 1
+    assert rig.ap.mode == Mode.AUTO and not rig.ap.armed

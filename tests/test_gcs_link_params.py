@@ -5,6 +5,7 @@ label the vehicle announces."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from gcs.link.events import ParamEvent
@@ -56,9 +57,11 @@ def test_param_fetch_fills_gaps_and_set_shows_echo(rig):
 
 
 def ctrl_sets(r: VehicleRig) -> list[float]:
-    """The CTRL_TYPE values the GCS sent, in order."""
-    return [m.param_value for m in r.vehicle.received
+    """The CTRL_TYPE values the GCS sent, in order, a value resent in a row once (a set
+    is resent while the vehicle reports another value: a refused one ATTEMPTS times)."""
+    sent = [m.param_value for m in r.vehicle.received
             if m.get_type() == "PARAM_SET" and m.param_id == "CTRL_TYPE"]
+    return [v for i, v in enumerate(sent) if i == 0 or v != sent[i - 1]]
 
 
 def test_controller_shown_by_the_label_the_vehicle_announces(rig):
@@ -145,3 +148,95 @@ def test_controller_label_needs_a_vehicle_that_announces(tmp_path):
     r.until(lambda: h.done)
     assert h.accepted and r.link.fresh_snapshot().controller == "CTRL_TYPE 1"
     assert r.ap.flight.controller == "ibsm"
+
+
+# ---- a PARAM_VALUE with another value: a late answer, or the vehicle's refusal ----------
+
+def _sent(r: VehicleRig, name: str) -> list[float]:
+    """Every value the GCS sent in a PARAM_SET of ``name``, resends included."""
+    return [m.param_value for m in r.vehicle.received
+            if m.get_type() == "PARAM_SET" and m.param_id == name]
+
+
+def _heard_after(r: VehicleRig, t: float, name: str) -> list[float]:
+    """The values of the PARAM_VALUEs of ``name`` the link heard from GCS time ``t`` on."""
+    return [m.param_value for s, m in r.transport.heard
+            if s >= t and m.get_type() == "PARAM_VALUE" and m.param_id == name]
+
+
+def _up_with_the_read_unanswered(tmp_path) -> VehicleRig:
+    """Link up, the CTRL_TYPE read it sends at link up not yet answered."""
+    r = VehicleRig(tmp_path)
+    r.until(lambda: r.link.fresh_snapshot().connected)
+    assert r.link.fresh_snapshot().ctrl_type is None
+    return r
+
+
+def test_set_after_link_up_is_not_ended_by_the_late_read_answer(tmp_path):
+    r = _up_with_the_read_unanswered(tmp_path)
+    t = r.now
+    h = r.link.set_param("CTRL_TYPE", 2)
+    r.until(lambda: h.done)
+    assert _heard_after(r, t, "CTRL_TYPE")[0] == 0.0  # the read's answer, the set pending
+    assert h.accepted and h.echo == 2.0 and "echoed by the vehicle" in h.message
+    assert set(_sent(r, "CTRL_TYPE")) == {2.0}
+    assert r.vehicle.server.value("CTRL_TYPE") == 2 and r.ap.flight.controller == "se3"
+    assert not any("refused" in t for t in r.logs())
+
+
+def test_controller_by_label_right_after_link_up(tmp_path):
+    r = _up_with_the_read_unanswered(tmp_path)
+    h = r.link.set_controller("se3")
+    r.until(lambda: h.done)
+    assert h.accepted and (h.ctrl_type, h.label) == (2, "SE3"), h.message
+    assert r.ap.flight.controller == "se3"
+    assert r.link.fresh_snapshot().controller == "SE3"
+
+
+def test_set_superseded_its_late_echo_does_not_end_the_newer_set(rig):
+    t = rig.now
+    first = rig.link.set_param("PID_X_KP", 0.5)
+    second = rig.link.set_param("PID_X_KP", 0.75)  # before the first's echo
+    rig.until(lambda: second.done)
+    assert first.done and not first.accepted and first.error == "superseded by a newer set"
+    assert _heard_after(rig, t, "PID_X_KP")[0] == 0.5  # the first set's echo came first
+    assert second.accepted and second.echo == 0.75
+    assert rig.vehicle.server.value("PID_X_KP") == 0.75
+
+
+def test_refused_only_once_every_attempt_is_answered_with_the_kept_value(rig):
+    kept = float(np.float32(rig.vehicle.server.value("PID_X_KP")))  # as on the wire
+    t = rig.now
+    h = rig.link.set_param("PID_X_KP", -1.0)  # out of the vehicle's range (gains >= 0)
+    rig.until(lambda: h.done)
+    attempts = rig.link.params.attempts
+    assert _sent(rig, "PID_X_KP") == [-1.0] * attempts
+    assert _heard_after(rig, t, "PID_X_KP") == [kept] * attempts
+    assert rig.now - t < rig.link.params.timeout_s  # resent on each answer, no timeout
+    assert not h.accepted and h.echo == kept
+    assert h.message == f"PID_X_KP: refused, the vehicle kept {kept:.7g} (VALUE_OUT_OF_RANGE)"
+    assert rig.logs().count(h.message) == 1
+    assert np.float32(rig.vehicle.server.value("PID_X_KP")) == kept
+
+
+def test_refused_when_the_last_answers_are_lost(rig):
+    """The vehicle's first answer (its kept value) gets through, the later ones are lost:
+    the set is resent on timeouts and, unanswered, ends refused with the kept value."""
+    kept = float(np.float32(rig.vehicle.server.value("PID_X_KP")))
+    heard: list[int] = []
+
+    def after_the_first(msg) -> bool:
+        if msg.get_type() == "PARAM_VALUE" and msg.param_id == "PID_X_KP":
+            heard.append(1)
+            return len(heard) > 1
+        return False
+    rig.transport.drops.append(after_the_first)
+    t = rig.now
+    h = rig.link.set_param("PID_X_KP", -1.0)
+    rig.until(lambda: h.done)
+    params = rig.link.params
+    assert len(_sent(rig, "PID_X_KP")) == params.attempts == len(heard)
+    assert rig.now - t >= (params.attempts - 1) * params.timeout_s  # timeouts
+    assert not h.accepted and h.echo == kept and "refused, the vehicle kept" in h.message
+    echoes = [e for e in rig.events if isinstance(e, ParamEvent) and e.echo]
+    assert echoes[-1].entry.name == "PID_X_KP" and echoes[-1].entry.value == kept

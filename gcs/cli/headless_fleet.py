@@ -202,7 +202,7 @@ def _fly(flights: list[_Flight]) -> None:
                 continue
             handle = f.started
             if handle.done and not handle.accepted:
-                f.outcome = (False, f"not started: {handle.message}")
+                f.outcome = (False, handle.message)  # 'fly mission: not started: ...'
                 continue
             if not handle.done and now - f.started_s > 2 * COMMAND_TIMEOUT_S:
                 f.outcome = (False, "fly mission (AUTO, arm): no answer from the vehicle")

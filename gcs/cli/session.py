@@ -98,7 +98,7 @@ def must_succeed(link: GroundLink, handle, what: str,  # noqa: ANN001 - a handle
         raise CliError(f"{what}: no answer from the vehicle")
     if not handle.accepted:
         time.sleep(0.1)  # the vehicle's STATUSTEXT saying why may trail the ACK
-        why = "; ".join(link.recent_texts(1.0))
+        why = "; ".join(t for t in link.recent_texts(1.0) if t not in handle.message)
         raise CliError(handle.message + (f": {why}" if why else ""))
 
 

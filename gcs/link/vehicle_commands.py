@@ -5,7 +5,8 @@ Starting a mission from the ground (``arm_and_start_mission``) is three commands
 sent once the one before is accepted, as QGroundControl does for ArduCopter: GUIDED (a
 mode it can be armed in; skipped when already in it), arm, MISSION_START (AUTO: the
 takeoff item lifts it off). A refusal stops the sequence and is logged once with the
-vehicle's reason (its STATUSTEXT, which may trail the COMMAND_ACK).
+vehicle's reason (its STATUSTEXT, which may trail the COMMAND_ACK). ``fly_mission``
+(AUTO, then arm) runs its two steps the same way.
 
 ``VehicleCommands`` is a part of ``gcs.link.vehicle_link.VehicleLink``; what it needs of
 the link is ``gcs.link.vehicle_core.VehicleCore``. Every public method is thread-safe
@@ -110,6 +111,9 @@ class VehicleCommands(VehicleCore):
         for m in out:
             self._send(m)
         for s in failed_sets:
+            kept = self.params.params.get(s.name) if s.echo is not None else None
+            if kept is not None:  # refused, its last answer lost: the value kept, as an echo
+                self._emit(ParamEvent(kept, self.params.count, echo=True))
             self._log("error", s.message)
         select = self._controller_select
         if select is not None:
@@ -190,13 +194,18 @@ class VehicleCommands(VehicleCore):
         One step from disarmed to flying (as arming in AUTO on ArduCopter with
         AUTO_OPTIONS, or in Mission mode on PX4), so no MISSION_START can be lost while
         the vehicle's auto-disarm timer runs: at 100x its 10 s are 0.1 s of wall time.
+        The steps and a refusal are ``arm_and_start_mission``'s: the handle's ``message``
+        says which step and the vehicle's reason ('fly mission: not started: mode AUTO
+        refused (DENIED): Mode change to AUTO refused: no mission').
         """
         with self._lock:
             self._legs_done.clear()
             self.state.forget_mission_progress()
-        done = CommandHandle("fly mission", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,))
-        return self._in_mode_then("AUTO", done, "arm", mavlink2.MAV_CMD_COMPONENT_ARM_DISARM,
-                                  1.0)
+            done = CommandHandle("fly mission", CMD_ARM, (1.0,))
+            self._run_steps(done, [
+                ("mode AUTO", CMD_DO_SET_MODE, (CUSTOM_MODE_FLAG, float(mode_number("AUTO")))),
+                ("arm", CMD_ARM, (1.0,))])
+            return done
 
     def arm_and_start_mission(self) -> CommandHandle:
         """From the ground: GUIDED (unless in it), arm, MISSION_START, each once the one

@@ -4,10 +4,15 @@
 PARAM_VALUE counts, whoever asked). ``fetch`` sends PARAM_REQUEST_LIST; when the list
 stalls for ``quiet_s`` the missing indices are asked for one by one with
 PARAM_REQUEST_READ (up to ``attempts`` rounds). ``set`` sends PARAM_SET and waits for the
-echo: the PARAM_VALUE of that name. An echo equal to the requested value (as float32)
-means accepted; another value means the vehicle kept its own (refused), which a
-PARAM_ERROR may also say. No echo within ``timeout_s`` resends, up to ``attempts``
-(the command retry policy of ``gcs.protocol.command_client``: 0.5 s, 10 attempts).
+echo: a PARAM_VALUE of that name with the requested value (as float32) means accepted.
+A PARAM_VALUE of that name with another value does not end the set, as in
+QGroundControl's ParameterManager: nothing ties a PARAM_VALUE to the request it answers,
+so it may be the late answer to an earlier read or set. The set is resent at once (as
+on a timeout, an attempt counted); it is refused, with the value the vehicle kept, only
+if the vehicle still reports another value once the ``attempts`` are spent. A
+PARAM_ERROR gives the refusal its reason (DOES_NOT_EXIST ends the set at once). No echo
+within ``timeout_s`` resends, up to ``attempts`` (the command retry policy of
+``gcs.protocol.command_client``: 0.5 s, 10 attempts).
 Values use C-cast encoding (integers travel as plain floats, as ArduPilot does).
 """
 
@@ -115,6 +120,8 @@ class _Set:
     handle: ParamSetHandle
     param_type: int
     sent_s: float
+    kept: float | None = None  # another value the vehicle reported, last heard
+    due: bool = False  # resend at the next poll (another value was reported)
 
 
 class ParamClient:
@@ -205,13 +212,29 @@ class ParamClient:
         self._last_value_s = now_s
         if self._fetching and self.complete:
             self._fetching = False
-        finished = []
-        pending = self._sets.pop(name, None)
-        if pending is not None:
-            ok = same_value(entry.value, pending.handle.requested)
-            pending.handle.finish(ok, entry.value, None if ok else "value refused")
-            finished.append(pending.handle)
-        return [entry], finished
+        return [entry], self._on_value(entry)
+
+    def _on_value(self, entry: ParamEntry) -> list[ParamSetHandle]:
+        """A pending set of ``entry.name``: accepted if the value is the one set;
+        otherwise resent, or refused once its attempts are spent (see module doc)."""
+        pending = self._sets.get(entry.name)
+        if pending is None:
+            return []
+        if same_value(entry.value, pending.handle.requested):
+            del self._sets[entry.name]
+            pending.handle.finish(True, entry.value)
+            return [pending.handle]
+        pending.kept = entry.value
+        if pending.handle.attempts < self.attempts:
+            pending.due = True  # maybe the late answer to an earlier request: ask again
+            return []
+        return [self._refused(entry.name, pending)]
+
+    def _refused(self, name: str, pending: _Set) -> ParamSetHandle:
+        """End ``pending``: the vehicle kept ``pending.kept``."""
+        del self._sets[name]
+        pending.handle.finish(False, pending.kept, pending.handle.error or "value refused")
+        return pending.handle
 
     def _on_error(self, msg: Message) -> list[ParamSetHandle]:
         pending = self._sets.get(msg.param_id)
@@ -223,24 +246,28 @@ class ParamClient:
             del self._sets[msg.param_id]
             pending.handle.finish(False, None, f"no such parameter ({why})")
             return [pending.handle]
-        pending.handle.error = why  # the echo with the kept value follows or came first
+        pending.handle.error = why  # the reason, should the vehicle keep its value
         return []
 
     def poll(self, now_s: float) -> tuple[list[Message], list[ParamSetHandle]]:
-        """(messages to send, sets that timed out)."""
+        """(messages to send, sets ended unanswered: refused if the vehicle reported
+        another value, else no echo)."""
         out: list[Message] = []
         failed: list[ParamSetHandle] = []
         for name, s in list(self._sets.items()):
-            if now_s - s.sent_s < self.timeout_s:
+            if not s.due and now_s - s.sent_s < self.timeout_s:
                 continue
             if s.handle.attempts >= self.attempts:
+                if s.kept is not None:  # the last attempt's answer lost: the value kept
+                    failed.append(self._refused(name, s))
+                    continue
                 del self._sets[name]
                 tries = s.handle.attempts
                 s.handle.finish(False, None, f"no echo from the vehicle ({tries} tries)")
                 failed.append(s.handle)
                 continue
             s.handle.attempts += 1
-            s.sent_s = now_s
+            s.sent_s, s.due = now_s, False
             out.append(self._encode_set(name, s.handle.requested, s.param_type))
         if self._fetching and now_s - self._last_value_s >= self.quiet_s:
             out += self._request_missing(now_s)
