@@ -30,9 +30,14 @@ def hovering(alt_m: float = 10.0, seed: int = 1) -> Vehicle:
     """A vehicle on realistic sensing hovering at ``alt_m`` (GUIDED)."""
     v = Vehicle(Flight(plant="full", controller="pid", sensors=SensorParams(),
                        rng=np.random.default_rng(seed)), Home())
-    assert v.set_mode(Mode.GUIDED, 0.0).ok
-    assert v.arm(0.0).ok and v.takeoff(alt_m, 0.0).ok
-    v.step(alt_m + 5.0)
+    t = 0.0
+    while v.booting:  # on the ground until the filter's first GPS fix (out of BOOT)
+        assert t < 5.0, "no GPS fix fused"
+        t += 0.1
+        v.step(t)
+    assert v.set_mode(Mode.GUIDED, t).ok
+    assert v.arm(t).ok and v.takeoff(alt_m, t).ok
+    v.step(t + alt_m + 5.0)
     v.take_events()
     return v
 

@@ -68,3 +68,38 @@ def test_arming_waits_for_fixes_the_filter_fused():
     assert "Need Position Estimate" in v.arm(v.t_s).text
     v.step(10.0)
     assert v.arm(v.t_s).ok
+
+
+def test_the_vehicle_boots_until_its_filter_fused_a_first_fix_and_then_stays_up():
+    v = on_the_ground("full", "pid", seed=2)
+    t = Telemetry(v, HOME)
+    assert v.booting and t.build("HEARTBEAT").system_status == mavlink2.MAV_STATE_BOOT
+    assert t.build("LOCAL_POSITION_NED") is None
+    assert t.build("EKF_STATUS_REPORT").flags == mavlink2.EKF_UNINITIALIZED
+    assert v.set_mode(Mode.GUIDED, 0.0).ok
+    out = v.arm(0.0)  # the filter's position is its initial guess, not yet the GPS's
+    assert not out.ok and "PreArm: Need Position Estimate" in out.text
+    now = 0.0
+    while v.booting:
+        assert now < 2.0, "no fix fused within a GPS period and its lag"
+        assert v.flight.sensing.fused[0] == 0
+        now += 0.02
+        v.step(now)
+    assert v.flight.sensing.fused[0] >= 1  # the first fix: out of BOOT in that pass
+    assert t.build("HEARTBEAT").system_status == mavlink2.MAV_STATE_STANDBY
+    assert t.build("LOCAL_POSITION_NED") is not None
+    assert v.arm(v.t_s).ok and v.takeoff(2.0, v.t_s).ok
+    v.step(v.t_s + 8.0)
+    assert v.set_mode(Mode.LAND, v.t_s).ok
+    v.step(v.t_s + 15.0)
+    assert not v.armed  # landed: the filter restarts on the ground, the vehicle stays up
+    assert not v.booting
+    assert t.build("HEARTBEAT").system_status == mavlink2.MAV_STATE_STANDBY
+
+
+def test_a_vehicle_without_gps_leaves_boot_but_cannot_arm():
+    v = on_the_ground("full", "pid", seed=3)
+    apply_param(v, "SIM_GPS1_ENABLE", 0.0, {})
+    assert not v.booting  # nothing to wait for
+    assert v.set_mode(Mode.GUIDED, 0.0).ok
+    assert "PreArm: Need Position Estimate" in v.arm(0.0).text

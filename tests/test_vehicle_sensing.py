@@ -25,9 +25,14 @@ pytestmark = pytest.mark.timeout(600)  # a cold kernel cache compiles the sensed
 def hovering(alt_m: float = 10.0, seed: int = 1) -> Vehicle:
     v = Vehicle(Flight(plant="full", controller="pid", sensors=SensorParams(),
                        rng=np.random.default_rng(seed)), HOME)
-    assert v.set_mode(Mode.GUIDED, 0.0).ok
-    assert v.arm(0.0).ok and v.takeoff(alt_m, 0.0).ok
-    v.step(alt_m + 5.0)
+    t = 0.0
+    while v.booting:  # on the ground until the filter's first GPS fix (out of BOOT)
+        assert t < 5.0, "no GPS fix fused"
+        t += 0.1
+        v.step(t)
+    assert v.set_mode(Mode.GUIDED, t).ok
+    assert v.arm(t).ok and v.takeoff(alt_m, t).ok
+    v.step(t + alt_m + 5.0)
     v.take_events()
     return v
 

@@ -22,7 +22,9 @@ from autopilot.estimation.ekf_params import (
     E_POS_GATE,
     E_VEL_GATE,
 )
+from autopilot.estimation.ekf_step import FUSED_GPS
 from autopilot.flight.sensing import SensingState
+from sim.sensor_params import S_GPS_ENABLE
 
 GPS_TIMEOUT_S = 1.0
 """No fused GPS fix for this long: the filter no longer has an absolute position."""
@@ -68,3 +70,9 @@ def filter_health(s: SensingState) -> FilterHealth:
     return FilterHealth(math.sqrt(max(vel, 0.0)), math.sqrt(max(pos, 0.0)),
                         math.sqrt(max(r[RATIO_HGT], 0.0)), math.sqrt(max(r[RATIO_MAG], 0.0)),
                         int(flags))
+
+
+def first_fix_fused(sensing: SensingState) -> bool:
+    """True once the filter has fused a GPS fix since its start (its position is the
+    GPS's, not only its initial guess), or if the vehicle has no GPS to wait for."""
+    return sensing.sp[S_GPS_ENABLE] < 0.5 or sensing.fused[FUSED_GPS] > 0

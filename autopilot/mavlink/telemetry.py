@@ -10,9 +10,10 @@ output 7 the tail servo (1500 +/- 500 over the servo's range); the other outputs
 0 until a mission's DO_SET_SERVO sets them (``vehicle.servo_pwm``).  The battery is
 ``autopilot.mavlink.battery.Battery``.
 
-While the vehicle boots (``vehicle.ready`` False: its flight kernels load), HEARTBEAT
-says ``MAV_STATE_BOOT``, EKF_STATUS_REPORT has only ``EKF_UNINITIALIZED`` set and
-LOCAL_POSITION_NED is not sent (ArduPilot sends none before its EKF has an origin).
+While the vehicle boots (``vehicle.booting``: its flight kernels load, or its filter has
+not yet fused its first GPS fix), HEARTBEAT says ``MAV_STATE_BOOT``, EKF_STATUS_REPORT
+has only ``EKF_UNINITIALIZED`` set and LOCAL_POSITION_NED is not sent (ArduPilot sends
+none before its EKF has an origin).
 
 What each message carries, and why (ArduPilot's EKF_STATUS_REPORT, RC_CHANNELS,
 VIBRATION, PROTOCOL_VERSION and FENCE_STATUS conventions; with realistic sensing the
@@ -154,7 +155,7 @@ class Telemetry:
         base = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if v.armed:
             base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
-        if not v.ready:
+        if v.booting:
             status = mavlink2.MAV_STATE_BOOT
         elif v.flying and v.gcs_failsafe:
             status = mavlink2.MAV_STATE_CRITICAL
@@ -193,7 +194,7 @@ class Telemetry:
         return self.mav.attitude_quaternion_encode(self.time_boot_ms, w, x, y, z, p, q, r)
 
     def local_position_ned(self) -> Message | None:
-        if not self.vehicle.ready:
+        if self.vehicle.booting:
             return None  # as ArduPilot: no local position before the EKF has its origin
         f = self.vehicle.flight
         x, y, z = f.est_pos_ned.tolist()
@@ -304,7 +305,7 @@ class Telemetry:
         return self.mav.servo_output_raw_encode(self.time_usec & 0xFFFFFFFF, 0, *out)
 
     def ekf_status_report(self) -> Message:
-        if not self.vehicle.ready:
+        if self.vehicle.booting:
             return self.mav.ekf_status_report_encode(mavlink2.EKF_UNINITIALIZED, 0.0, 0.0,
                                                      0.0, 0.0, 0.0, 0.0)
         if self.vehicle.flight.sensing is not None:

@@ -17,7 +17,7 @@ import numpy as np
 
 from autopilot.control import registry
 from autopilot.flight.closed_loop import REASON_DIVERGED, REASON_NONFINITE_CONTROL
-from autopilot.flight.filter_health import filter_health
+from autopilot.flight.filter_health import filter_health, first_fix_fused
 from autopilot.flight.flight import Flight
 from autopilot.flight.navigator import NavEvent, Navigator
 from autopilot.flight.stepping import (
@@ -67,6 +67,7 @@ class VehicleCore:
         self.ready = True
         """False while the flight kernels load (the real-time shell's start): the vehicle
         reports BOOT and refuses to arm, so nothing is flown (``prearm``)."""
+        self._converged = False
         self.source: ReferenceSource | None = None
         self.run = MissionRun()
         self.nonfinite_events = 0
@@ -153,12 +154,25 @@ class VehicleCore:
         out, self._events = self._events, []
         return out
 
+    @property
+    def booting(self) -> bool:
+        """True while the vehicle reports BOOT: its kernels load or, with realistic
+        sensing, its filter has not yet fused its first GPS fix (``first_fix_fused``;
+        once it has, the vehicle stays out of BOOT)."""
+        if not self.ready:
+            return True
+        if not self._converged:
+            sensing = self.flight.sensing
+            self._converged = sensing is None or first_fix_fused(sensing)
+        return not self._converged
+
     def prearm_failure(self, force: bool = False) -> str:
         """Why arming would be refused now ('' if it would not be)."""
         no_plan = "" if self.plan is not None else self.run.no_plan_text
         return prearm_failure(self.flight, self.mode, self.flying, no_plan,
                               self.settings.arming_check, force,
-                              outside_fence=self._breaches_now() != 0, ready=self.ready)
+                              outside_fence=self._breaches_now() != 0, ready=self.ready,
+                              first_fix=self.ready and not self.booting)
 
     # -- time -----------------------------------------------------------------------
 

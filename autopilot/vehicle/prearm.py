@@ -30,13 +30,15 @@ INITIALISING = "System not initialised"
 
 def prearm_failure(flight: Flight, mode: Mode, flying: bool, no_plan: str,
                    arming_check: int, force: bool = False, *,
-                   outside_fence: bool = False, ready: bool = True) -> str:
+                   outside_fence: bool = False, ready: bool = True,
+                   first_fix: bool = True) -> str:
     """Why arming would be refused now ('' if it would not be).
 
     ``no_plan`` is why there is no mission to fly ('' when one is loaded);
     ``outside_fence`` that an enabled fence is breached where the vehicle stands
     (ArduPilot's "vehicle outside fence", an ARMING_CHECK check); ``ready`` False
-    (booting) refuses first, even with ``force``.
+    (booting) refuses first, even with ``force``; ``first_fix`` False (realistic sensing:
+    the filter has not fused a GPS fix since the vehicle started) has no position.
     """
     if not ready:  # kernels still loading: nothing can fly, not even forced
         return INITIALISING
@@ -59,7 +61,7 @@ def prearm_failure(flight: Flight, mode: Mode, flying: bool, no_plan: str,
         return "vehicle is not level"
     if outside_fence:
         return "vehicle outside fence"
-    if flight.sensing is not None and (flight.sensing.sp[S_GPS_ENABLE] < 0.5
+    if flight.sensing is not None and (flight.sensing.sp[S_GPS_ENABLE] < 0.5 or not first_fix
                                        or flight.sensing.gps_age_s() > GPS_TIMEOUT_S):
         return "Need Position Estimate"  # ArduCopter's text: no GPS, no position
     return ""
