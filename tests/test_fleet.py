@@ -11,39 +11,22 @@ from collections import Counter
 
 import pytest
 import yaml
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.cli.fleet import FleetLoop, sysids_text
 from autopilot.cli.options import OptionError
-from autopilot.cli.realtime import RealtimeLoop
 from autopilot.cli.run_app import build_app
 from autopilot.cli.run_endpoints import fleet_endpoints, sdk_ports_left_out
 from autopilot.cli.run_options import build_parser
 from autopilot.control.gains import default_gains
 from autopilot.flight.flight import Flight
 from autopilot.mavlink.param_file import ParamFileError, ParamSections, load_param_sections
-from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.params_table import param_specs
-from autopilot.mavlink.vehicle_protocol import VehicleProtocol
 from autopilot.mission.geo import global_to_local
 from autopilot.mission.model import Home
 from autopilot.vehicle.vehicle import Vehicle
+from tests.support.fleet_fakes import GCS_PEER, M, acks, arm, decoded, member
 from tests.support.gcs_vehicle import free_port_range, free_udp_port
-from tests.support.realtime_fakes import Clock, FakeLinks, StandInReadiness
-
-M = mavlink2
-ARM = M.MAV_CMD_COMPONENT_ARM_DISARM
-GCS_PEER = (0, ("127.0.0.1", 14550))
-
-
-def member(sysid: int, clock: Clock, readiness=None) -> tuple[RealtimeLoop, FakeLinks]:
-    vehicle = Vehicle(Flight(), Home())
-    specs = param_specs(vehicle.flight.gains, "pid", vehicle.settings, sysid=sysid)
-    proto = VehicleProtocol(vehicle, ParamServer(specs, sysid=sysid), sysid=sysid)
-    links = FakeLinks()
-    loop = RealtimeLoop(links, proto, 1.0, clock=clock, wait=lambda fds, t: None,
-                        readiness=readiness)
-    return loop, links
+from tests.support.realtime_fakes import Clock, StandInReadiness
 
 
 def fleet(n: int = 3, readiness=None, console=None):
@@ -52,24 +35,6 @@ def fleet(n: int = 3, readiness=None, console=None):
     loop = FleetLoop([m for m, _ in pairs], 1.0, clock=clock, wait=lambda t: None,
                      readiness=readiness, console=console)
     return loop, [links for _, links in pairs], clock
-
-
-GCS = M.MAVLink(None, srcSystem=255, srcComponent=190)
-
-
-def decoded(method: str, *args):
-    """A message as a GCS sends it (packed, then parsed, as the links deliver it)."""
-    msg = getattr(GCS, method)(*args)
-    (out,) = M.MAVLink(None).parse_buffer(msg.pack(GCS))
-    return out
-
-
-def arm(target: int):
-    return decoded("command_long_encode", target, 1, ARM, 0, 1, 0, 0, 0, 0, 0, 0)
-
-
-def acks(links: FakeLinks) -> list:
-    return [m for _p, m in links.sent if m.get_type() == "COMMAND_ACK"]
 
 
 # -- routing ----------------------------------------------------------------------------

@@ -74,17 +74,7 @@ def test_three_vehicles_fly_different_missions_at_once_each_addressed_by_sysid(f
         n_est, e_est = global_to_local(gp.lat / 1e7, gp.lon / 1e7, HOME)
         assert math.hypot(n_est - north, e_est - east) < 1.5
     # A broadcast (target 0) is answered by every vehicle, whichever socket it reached.
-    fleet.conn.mav.param_request_read_send(0, 0, b"SYSID_THISMAV", -1)
-    got: dict[int, float] = {}
-
-    def all_answered() -> bool:
-        for s in fleet.sysids:
-            m = fleet.last[s].get("PARAM_VALUE")
-            if m is not None and m.param_id == "SYSID_THISMAV":
-                got[s] = m.param_value
-        return len(got) == 3
-    fleet.until(all_answered, 10.0, "not every vehicle answered the broadcast")
-    assert got == {1: 1.0, 2: 2.0, 3: 3.0}
+    assert fleet.read_from_all("SYSID_THISMAV") == {1: 1.0, 2: 2.0, 3: 3.0}
     # A command to sysid 2 moves sysid 2 only.
     assert fleet.command(2, SET_MODE, 1, GUIDED) == 0
     assert fleet.command(2, ARM, 1) == 0

@@ -6,40 +6,21 @@ socket pairs the workers share), on one fake clock; and how ``--workers`` splits
 from __future__ import annotations
 
 import pytest
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from autopilot.cli.fleet import FleetLoop
 from autopilot.cli.fleet_channel import ITEM_PARAMS, WorkerChannel, socket_mesh
 from autopilot.cli.fleet_workers import blocks
 from autopilot.cli.options import OptionError
-from autopilot.cli.realtime import RealtimeLoop
 from autopilot.cli.run_options import (
     VEHICLES_PER_WORKER,
     auto_workers,
     build_parser,
     worker_count,
 )
-from autopilot.flight.flight import Flight
 from autopilot.mavlink.param_file import ParamSections
-from autopilot.mavlink.param_server import ParamServer
-from autopilot.mavlink.params_table import param_specs
-from autopilot.mavlink.vehicle_protocol import VehicleProtocol
-from autopilot.mission.model import Home
 from autopilot.vehicle.vehicle import Vehicle
-from tests.support.realtime_fakes import Clock, FakeLinks
-
-M = mavlink2
-ARM = M.MAV_CMD_COMPONENT_ARM_DISARM
-GCS_PEER = (0, ("127.0.0.1", 14550))
-GCS = M.MAVLink(None, srcSystem=255, srcComponent=190)
-
-
-def member(sysid: int, clock: Clock) -> tuple[RealtimeLoop, FakeLinks]:
-    vehicle = Vehicle(Flight(), Home())
-    specs = param_specs(vehicle.flight.gains, "pid", vehicle.settings, sysid=sysid)
-    proto = VehicleProtocol(vehicle, ParamServer(specs, sysid=sysid), sysid=sysid)
-    links = FakeLinks()
-    return RealtimeLoop(links, proto, 1.0, clock=clock, wait=lambda fds, t: None), links
+from tests.support.fleet_fakes import ARM, GCS_PEER, acks, arm, decoded, member
+from tests.support.realtime_fakes import Clock
 
 
 def two_workers(per_worker: int = 2):
@@ -64,20 +45,6 @@ def passes(loops, clock, n: int = 2) -> None:
         clock.t += 0.05
         for loop in loops:
             loop.run_pass()
-
-
-def decoded(method: str, *args):
-    msg = getattr(GCS, method)(*args)
-    (out,) = M.MAVLink(None).parse_buffer(msg.pack(GCS))
-    return out
-
-
-def arm(target: int):
-    return decoded("command_long_encode", target, 1, ARM, 0, 1, 0, 0, 0, 0, 0, 0)
-
-
-def acks(links: FakeLinks) -> list:
-    return [m for _p, m in links.sent if m.get_type() == "COMMAND_ACK"]
 
 
 def vehicles(loops) -> list[Vehicle]:

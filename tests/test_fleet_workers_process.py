@@ -55,17 +55,7 @@ def test_two_workers_serve_every_vehicle_as_one_process_does(fleet):
     assert "2 worker processes" in banner
     assert len(children(fleet.proc.pid)) >= 1  # the second worker
     # a broadcast reaches both workers' vehicles, whichever socket got it
-    fleet.conn.mav.param_request_read_send(0, 0, b"SYSID_THISMAV", -1)
-    got: dict[int, float] = {}
-
-    def all_answered() -> bool:
-        for s in fleet.sysids:
-            m = fleet.last[s].get("PARAM_VALUE")
-            if m is not None and m.param_id == "SYSID_THISMAV":
-                got[s] = m.param_value
-        return len(got) == COUNT
-    fleet.until(all_answered, 20.0, "not every vehicle answered the broadcast")
-    assert got == {s: float(s) for s in fleet.sysids}
+    assert fleet.read_from_all("SYSID_THISMAV") == {s: float(s) for s in fleet.sysids}
     # commands to a vehicle of each worker, through whichever socket pymavlink answers
     for sysid in (1, COUNT):
         assert fleet.command(sysid, SET_MODE, 1, GUIDED) == 0

@@ -5,14 +5,10 @@ through the link, the panel shows no GPS and the filter without a position."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from autopilot.flight.flight import Flight
 from autopilot.mavlink.sensor_messages import HDOP_X100
-from autopilot.mission.model import Home
 from autopilot.vehicle.modes import Mode
-from autopilot.vehicle.vehicle import Vehicle
 from gcs.link.vehicle_link import VehicleLink
 from gcs.protocol.nav_health import LEVEL_BAD
 from gcs.ui.app import GcsApp
@@ -21,25 +17,10 @@ from tests.support.gcs_app_pilot import MISSIONS, SIZE, START_S, WAIT_S, text_of
 from tests.support.gcs_fake_links import LiveTransport
 from tests.support.gcs_panel_rows import panel_rows
 from tests.support.gcs_protocol_vehicle import ProtocolVehicle
+from tests.support.sensed_vehicle import hovering
 
 pytestmark = pytest.mark.timeout(600)  # a cold kernel cache compiles the sensed loop
 NAV_CLASSES = {"gps-warning", "gps-bad", "ekf-warning", "ekf-bad"}
-
-
-def hovering(alt_m: float = 10.0, seed: int = 1) -> Vehicle:
-    """A vehicle on realistic sensing hovering at ``alt_m`` (GUIDED)."""
-    v = Vehicle(Flight(plant="full", controller="pid", sensors=SensorParams(),
-                       rng=np.random.default_rng(seed)), Home())
-    t = 0.0
-    while v.booting:  # on the ground until the filter's first GPS fix (out of BOOT)
-        assert t < 5.0, "no GPS fix fused"
-        t += 0.1
-        v.step(t)
-    assert v.set_mode(Mode.GUIDED, t).ok
-    assert v.arm(t).ok and v.takeoff(alt_m, t).ok
-    v.step(t + alt_m + 5.0)
-    v.take_events()
-    return v
 
 
 async def test_panel_shows_the_real_vehicles_fix_and_filter_then_the_gps_lost():

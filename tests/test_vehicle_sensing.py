@@ -17,24 +17,10 @@ from autopilot.vehicle.ekf_check import ITERATIONS, EkfCheck, over_threshold
 from autopilot.vehicle.modes import Mode
 from autopilot.vehicle.vehicle import Vehicle
 from sim.sensor_params import SensorParams
+from tests.support.sensed_vehicle import hovering
 
 HOME = Home()
 pytestmark = pytest.mark.timeout(600)  # a cold kernel cache compiles the sensed loop
-
-
-def hovering(alt_m: float = 10.0, seed: int = 1) -> Vehicle:
-    v = Vehicle(Flight(plant="full", controller="pid", sensors=SensorParams(),
-                       rng=np.random.default_rng(seed)), HOME)
-    t = 0.0
-    while v.booting:  # on the ground until the filter's first GPS fix (out of BOOT)
-        assert t < 5.0, "no GPS fix fused"
-        t += 0.1
-        v.step(t)
-    assert v.set_mode(Mode.GUIDED, t).ok
-    assert v.arm(t).ok and v.takeoff(alt_m, t).ok
-    v.step(t + alt_m + 5.0)
-    v.take_events()
-    return v
 
 
 def health(vel=0.0, pos=0.0, compass=0.0) -> FilterHealth:

@@ -109,6 +109,21 @@ class Fleet:
             self.recv(0.2)
             assert self.proc.poll() is None, self.stderr_text()
 
+    def read_from_all(self, name: str, timeout: float = 20.0) -> dict[int, float]:
+        """A PARAM_REQUEST_READ of ``name`` to target 0 (sent once, to whichever vehicle's
+        socket pymavlink answers): every vehicle's PARAM_VALUE, by sysid."""
+        self.conn.mav.param_request_read_send(0, 0, name.encode(), -1)
+        got: dict[int, float] = {}
+
+        def all_answered() -> bool:
+            for s in self.sysids:
+                m = self.last[s].get("PARAM_VALUE")
+                if m is not None and m.param_id == name:
+                    got[s] = m.param_value
+            return len(got) == len(self.sysids)
+        self.until(all_answered, timeout, "not every vehicle answered the broadcast")
+        return got
+
     def armed(self, sysid: int) -> bool:
         hb = self.last[sysid].get("HEARTBEAT")
         return bool(hb is not None and hb.base_mode & R.MAV_MODE_FLAG_SAFETY_ARMED)
