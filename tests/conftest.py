@@ -55,14 +55,3 @@ def vehicle(tmp_path):
     v = Vehicle(tmp_path)
     yield v
     assert v.stop() == 0
-
-
-FIRST_MODULES = ("tests/test_kernel_entries.py", "tests/test_first_start.py")
-"""Modules that compile kernels on empty caches of their own (minutes of one worker):
-run first, so that on two workers the other modules fill the second worker meanwhile
-and the suite does not end with one of them running alone."""
-
-
-def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config,
-                                  items: list[pytest.Item]) -> None:
-    items.sort(key=lambda item: item.nodeid.split("::")[0] not in FIRST_MODULES)
