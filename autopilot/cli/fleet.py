@@ -129,6 +129,7 @@ class FleetLoop:
             self.by_sysid[sysid] = member
         self.remote = remote
         self.say_readiness = say_readiness
+        self._shared = len(self.members) > 1 or remote is not None  # copies possible
         self._booting = list(self.members) if readiness is not None else []
         self._own = own_addresses(self.members) if own is None else own
         self._seen: dict[tuple[Hashable, bytes], tuple[int, float]] = {}
@@ -270,8 +271,7 @@ class FleetLoop:
 
     def receive(self) -> None:
         """Read every vehicle's sockets and route each message (module doc)."""
-        many = len(self.members) > 1 or self.remote is not None
-        now = self.clock() if many else 0.0
+        now = self.clock() if self._shared else 0.0
         for j, member in enumerate(self.members):
             for peer, msg in member.links.receive(member.link_s()):
                 self.route(j, peer, msg, now)
@@ -288,15 +288,14 @@ class FleetLoop:
             return
         member = self.members[j]
         origin = member.protocol.sysid
-        many = len(self.members) > 1 or self.remote is not None
-        if many and self._copy(origin, addr, msg, now):
+        if self._shared and self._copy(origin, addr, msg, now):
             self.stats.copies += 1
             return
         trusted = member.links.trusted(msg)
         target = getattr(msg, "target_system", 0)
         remote = self.remote
         if not target:
-            if many:
+            if self._shared:
                 self.stats.broadcasts += 1
             for dest in self.members:
                 dest.deliver(peer, msg, trusted)

@@ -103,10 +103,8 @@ def split_fleet(app: App, workers: int) -> WorkerSet:
         pids.append(pid)
     channel = _keep(mesh, 0, worker_of)
     _close_others(vehicles, parts[0])
-    app.loop = FleetLoop([vehicles[i].loop for i in parts[0]], old.speedup,
-                         tick_s=old.tick_s, max_catchup_s=old.max_catchup_s,
-                         readiness=app.readiness, after_pass=old.after_pass,
-                         remote=channel, own=own)
+    app.loop = _worker_loop(old, [vehicles[i] for i in parts[0]], app, channel, own,
+                            after_pass=old.after_pass)
     if app.store is not None:
         channel.on_params = app.store.put
     out = WorkerSet(pids, channel, wall0)
@@ -157,10 +155,7 @@ def _run_worker(app: App, index: int, part: range, mesh: list, worker_of: dict,
     if app.store is not None:
         app.store.relay = lambda sysid, values: channel.send(
             0, (ITEM_PARAMS, sysid, dict(values)))
-    old = app.loop
-    loop = FleetLoop([v.loop for v in mine], old.speedup, tick_s=old.tick_s,
-                     max_catchup_s=old.max_catchup_s, readiness=app.readiness,
-                     remote=channel, own=own, say_readiness=False)
+    loop = _worker_loop(app.loop, mine, app, channel, own, say_readiness=False)
     try:
         loop.run(lambda: stopping["flag"] or os.getppid() != parent, wall0=wall0)
     finally:
@@ -170,6 +165,15 @@ def _run_worker(app: App, index: int, part: range, mesh: list, worker_of: dict,
         for v in mine:
             v.links.close()
     return 0
+
+
+def _worker_loop(whole: FleetLoop, mine: list[VehicleApp], app: App,
+                 channel: WorkerChannel, own: frozenset, **options: Any) -> FleetLoop:
+    """One worker's loop over ``mine``: the pacing of the whole fleet's loop (``whole``,
+    built by ``build_app``), the readiness, the channel and every socket's address."""
+    return FleetLoop([v.loop for v in mine], whole.speedup, tick_s=whole.tick_s,
+                     max_catchup_s=whole.max_catchup_s, readiness=app.readiness,
+                     remote=channel, own=own, **options)
 
 
 def _keep(mesh: list, index: int, worker_of: dict) -> WorkerChannel:
